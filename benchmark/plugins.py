@@ -254,7 +254,8 @@ class PluginInfo:
         source: File path or ``module:Class`` string.
         cls: The class, or None if unavailable.
         error: Why it is unavailable ("" if available).
-        file_hash: sha256 of the plugin file (part of every run's cache key).
+        file_hash: sha256 of the plugin file and the ``methods`` modules it imports
+            (part of every run's cache key; see :func:`_file_hash`).
     """
 
     name: str
@@ -280,8 +281,67 @@ class PluginInfo:
                 "params": dataclasses.asdict(self.cls.Params())}
 
 
+def _sibling_imports(path: Path) -> list[Path]:
+    """Modules of the plugin's own folder that ``path`` imports as ``methods.<name>``.
+
+    Found by reading the source (``ast``), not by importing it, so a broken plugin still
+    gets a hash. Only the ``methods`` package is followed: the harness has its own code hash
+    (:mod:`benchmark.versioning`) and third-party packages are recorded by version.
+    """
+    import ast
+
+    try:
+        tree = ast.parse(path.read_bytes())
+    except (SyntaxError, ValueError):
+        return []
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module:
+            parts = node.module.split(".")
+            if node.level == 0 and parts[0] == "methods":
+                if len(parts) > 1:
+                    names.add(parts[1])
+                else:  # from methods import _ps_trpo
+                    names.update(a.name for a in node.names)
+            elif node.level == 1:  # from ._nets import mlp
+                names.add(parts[0])
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                parts = a.name.split(".")
+                if parts[0] == "methods" and len(parts) > 1:
+                    names.add(parts[1])
+    out = [path.parent / f"{n}.py" for n in sorted(names)]
+    return [q for q in out if q.is_file() and q.resolve() != path.resolve()]
+
+
+def plugin_dependencies(path: Path) -> list[Path]:
+    """The plugin file and every ``methods`` module it imports, transitively, in a fixed order."""
+    path = Path(path).resolve()
+    seen: dict[Path, None] = {path: None}
+    todo = [path]
+    while todo:
+        for dep in _sibling_imports(todo.pop()):
+            dep = dep.resolve()
+            if dep not in seen:
+                seen[dep] = None
+                todo.append(dep)
+    return [path] + sorted(p for p in seen if p != path)
+
+
 def _file_hash(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    """sha256 of a plugin's code: its file, plus the private modules it shares (``_ps_trpo``...).
+
+    Editing ``methods/_ps_trpo.py`` must invalidate the stored runs of every learner that
+    uses it, though their plugin files did not change. A plugin without such imports hashes
+    to the plain sha256 of its file.
+    """
+    deps = plugin_dependencies(path)
+    if len(deps) == 1:
+        return hashlib.sha256(deps[0].read_bytes()).hexdigest()
+    h = hashlib.sha256()
+    for dep in deps:
+        h.update(dep.name.encode() + b"\0" + hashlib.sha256(dep.read_bytes()).digest())
+    return h.hexdigest()
 
 
 def validate_class(cls: type) -> None:

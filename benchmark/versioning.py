@@ -16,8 +16,20 @@ _PKG = Path(__file__).resolve().parent
 
 #: Files whose code determines recorded demonstrations.
 DEMO_CODE = ("env/core.py", "demos.py", "experts.py", "scenario.py", "convert.py")
-#: Files whose code determines a run's metrics (on top of the plugin file itself).
-EVAL_CODE = DEMO_CODE + ("evaluate.py", "metrics.py", "reward.py", "plugins.py")
+#: Files whose code determines a trajectory run's metrics (on top of the plugin's own code).
+TRAJECTORY_CODE = DEMO_CODE + ("evaluate.py", "metrics.py", "plugins.py")
+#: Files whose code determines a reward-protocol run: the hand-crafted reward, the
+#: reward-optimal expert and the protocols' training/scoring on top of the above.
+EVAL_CODE = TRAJECTORY_CODE + ("reward.py", "protocols.py")
+
+
+def eval_code(protocol: str) -> tuple[str, ...]:
+    """The harness files a run of ``protocol`` depends on.
+
+    Trajectory runs never call the reward code, so fixing the hand-crafted reward (or the
+    reward-optimal expert) must not throw away hours of stored CFM calibrations.
+    """
+    return TRAJECTORY_CODE if protocol == "trajectory" else EVAL_CODE
 
 
 @functools.cache

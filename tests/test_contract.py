@@ -39,12 +39,15 @@ import pandas as pd
 import pytest
 
 from benchmark.plugins import (
+    METHODS_DIR,
     FitContext,
     Method,
     PluginInfo,
     SpeedPolicy,
     SumoModel,
+    _file_hash,
     discover,
+    plugin_dependencies,
     validate_class,
 )
 from benchmark.runner import AVAILABLE_PROTOCOLS, RunSpec, execute, plan, sweep
@@ -140,7 +143,32 @@ def test_plugin_is_available(name: str) -> None:
     if not info.available:
         pytest.fail(f"plugin {info.source} is unavailable:\n{info.error}", pytrace=False)
     assert info.cls is not None and issubclass(info.cls, Method)
-    assert info.file_hash == hashlib.sha256(Path(info.source).read_bytes()).hexdigest()
+    deps = plugin_dependencies(Path(info.source))
+    assert deps[0] == Path(info.source).resolve()
+    if len(deps) == 1:  # no shared private module: the plain sha256 of the file
+        assert info.file_hash == hashlib.sha256(Path(info.source).read_bytes()).hexdigest()
+    else:
+        assert info.file_hash != hashlib.sha256(Path(info.source).read_bytes()).hexdigest()
+
+
+def test_plugin_hash_covers_the_private_modules_it_imports(tmp_path: Path) -> None:
+    """Editing a shared private module (methods/_ps_trpo.py...) invalidates its users' runs."""
+    d = tmp_path / "methods"
+    d.mkdir()
+    (d / "_shared.py").write_text("from methods._deeper import X\n")
+    (d / "_deeper.py").write_text("X = 1\n")
+    (d / "_unused.py").write_text("Y = 1\n")
+    plugin = d / "uses_shared.py"
+    plugin.write_text("from methods._shared import X  # noqa\n")
+    assert [q.name for q in plugin_dependencies(plugin)] == ["uses_shared.py", "_deeper.py",
+                                                             "_shared.py"]
+    h0 = _file_hash(plugin)
+    (d / "_unused.py").write_text("Y = 2\n")
+    assert _file_hash(plugin) == h0  # a module it does not import changes nothing
+    (d / "_deeper.py").write_text("X = 2\n")
+    assert _file_hash(plugin) != h0  # a transitive import does
+    assert {q.name for q in plugin_dependencies(METHODS_DIR / "ps_airl.py")} >= {
+        "_ps_trpo.py", "_adversarial.py", "_nets.py"}
 
 
 @pytest.mark.parametrize("name", PLUGIN_NAMES)
