@@ -15,8 +15,9 @@ Five kinds, each a function returning a :class:`matplotlib.figure.Figure`:
 * :func:`reward_heatmap` -- a reward function over (gap, speed); :func:`ground_truth_reward`
   is the hand-crafted reward of :func:`benchmark.reward.reward_from` with the obstacle speed
   ``v_l`` fixed. The defaults (documented at :data:`DEFAULT_SPEEDS`, :data:`DEFAULT_GAPS`,
-  :data:`DEFAULT_OBSTACLE_SPEEDS`) draw it for ``v_l = 0`` (a stopped leader or a red light)
-  and ``v_l = 11 m/s`` (a leader at the speed limit). The reward-recovery protocol will pass
+  :data:`DEFAULT_OBSTACLE_SPEEDS`) draw it for ``v_l = 0`` (a stopped leader)
+  and ``v_l = 11 m/s`` (a leader at the speed limit), and behind a red light. The
+  reward-recovery protocol passes
   learned reward functions to :func:`reward_heatmap` with the same axes.
 
 :func:`task_figures` loads one task's runs and writes every figure that its data allows as
@@ -414,16 +415,19 @@ def training_figure(runs: Mapping[str, Sequence[tuple[int, Sequence[Mapping[str,
 # --------------------------------------------------------------------------------------------
 
 
-def ground_truth_reward(v_l: float = 0.0) -> RewardFn:
+def ground_truth_reward(v_l: float = 0.0, red_light: bool = False) -> RewardFn:
     """The hand-crafted reward as ``fn(speed, gap)`` with the obstacle speed fixed at ``v_l``.
 
     Args:
-        v_l: Obstacle speed in m/s (0: stopped leader or red light; see
-            :data:`DEFAULT_OBSTACLE_SPEEDS`).
+        v_l: Leader speed in m/s (0: a stopped leader; see :data:`DEFAULT_OBSTACLE_SPEEDS`).
+        red_light: The obstacle is a red stop line instead (gap = distance to the line minus
+            the stopping margin; no minimum-gap term; ``v_l`` is ignored).
     """
     from benchmark.reward import reward_from
 
     def fn(speed: np.ndarray, gap: np.ndarray) -> np.ndarray:
+        if red_light:
+            return reward_from(speed, np.zeros_like(speed), gap, np.ones(speed.shape, bool))
         return reward_from(speed, np.full_like(speed, float(v_l)), gap)
 
     return fn
@@ -655,35 +659,40 @@ def _ground_truth_svgs() -> tuple[tuple[str, str, str, str, bytes], ...]:
     """
     import tempfile
 
-    zs = [ground_truth_reward(v)(*np.meshgrid(DEFAULT_SPEEDS, DEFAULT_GAPS, indexing="ij"))
-          for v in DEFAULT_OBSTACLE_SPEEDS]
-    # One colour scale for all obstacle speeds, so the panels can be compared by eye.
+    # Leaders at each default speed, then a red stop line.
+    panels = [(v, False) for v in DEFAULT_OBSTACLE_SPEEDS] + [(0.0, True)]
+    zs = [ground_truth_reward(v, red)(*np.meshgrid(DEFAULT_SPEEDS, DEFAULT_GAPS, indexing="ij"))
+          for v, red in panels]
+    # One colour scale for all panels, so they can be compared by eye.
     vmin, vmax = float(min(z.min() for z in zs)), float(max(z.max() for z in zs))
     out = []
     with tempfile.TemporaryDirectory(prefix="learnsim-fig-") as tmp:
-        for v_l in DEFAULT_OBSTACLE_SPEEDS:
-            tag = format(v_l, "g").replace(".", "p")
-            name = f"reward_truth_vl{tag}.svg"
-            fig = reward_heatmap(ground_truth_reward(v_l), DEFAULT_SPEEDS, DEFAULT_GAPS,
-                                 f"Ground-truth reward, obstacle speed {v_l:g} m/s",
-                                 vmin=vmin, vmax=vmax)
+        for v_l, red in panels:
+            tag = "red" if red else "vl" + format(v_l, "g").replace(".", "p")
+            name = f"reward_truth_{tag}.svg"
+            what = "red light" if red else f"obstacle speed {v_l:g} m/s"
+            fig = reward_heatmap(ground_truth_reward(v_l, red), DEFAULT_SPEEDS, DEFAULT_GAPS,
+                                 f"Ground-truth reward, {what}", vmin=vmin, vmax=vmax)
             data = save_svg(fig, Path(tmp) / name).read_bytes()
-            caption = (
-                "The hand-crafted reward (benchmark.reward.reward_from; lambda = 1, "
-                f"v_max = 11 m/s, g_min = 25 m) over gap and speed, obstacle speed v_l = "
-                f"{v_l:g} m/s"
-                + (" (a stopped leader or a red light)" if v_l == 0 else
-                   " (a leader at the speed limit)")
-                + ". Learned rewards of the reward-recovery protocol are drawn on the same axes."
-            )
-            out.append((name, f"reward_truth_vl{tag}",
-                        f"Ground-truth reward (obstacle speed {v_l:g} m/s)", caption, data))
+            if red:
+                detail = ("behind a red stop line (gap = distance to the line minus 2 m; "
+                          "v_des = gap / 2 s and no minimum-gap term; crossing on red costs "
+                          "a further one-off 10, not drawn)")
+            else:
+                detail = (f"behind a leader at v_l = {v_l:g} m/s"
+                          + (" (stopped)" if v_l == 0 else " (the speed limit)"))
+            caption = ("The hand-crafted reward (benchmark.reward; lambda = 1, v_max = 11 m/s, "
+                       f"g_min = 25 m) over gap and speed, {detail}. Learned rewards of the "
+                       "reward-recovery protocol are drawn on the same axes.")
+            out.append((name, f"reward_truth_{tag}", f"Ground-truth reward ({what})",
+                        caption, data))
     return tuple(out)
 
 
 def ground_truth_figures(folder: Path) -> list[FigureRef]:
-    """(e): write the ground-truth reward heatmaps, one per obstacle speed in
-    :data:`DEFAULT_OBSTACLE_SPEEDS`, on one colour scale, into ``folder``."""
+    """(e): write the ground-truth reward heatmaps, one per leader speed in
+    :data:`DEFAULT_OBSTACLE_SPEEDS` and one behind a red light, on one colour scale, into
+    ``folder``."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     refs = []

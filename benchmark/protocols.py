@@ -66,7 +66,8 @@ def train_reward_policy(scenario: Any, task: Any, horizon: float, dynamics: Any,
         sim.reward_fn = HandcraftedReward(len(sim.lane_ids))
     else:
         def env_reward(obs: np.ndarray, act: np.ndarray, next_obs: np.ndarray,
-                       terminated: np.ndarray) -> np.ndarray:
+                       terminated: np.ndarray, ran_red: np.ndarray | None = None) -> np.ndarray:
+            # A learned reward is a function of the state alone: it is not told about crossings.
             return np.asarray(learned_reward(next_obs), dtype=np.float32).reshape(-1)
         sim.reward_fn = env_reward
     algo = _trpo(sim.obs_dim, sim.action_high, seed)

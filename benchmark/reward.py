@@ -1,22 +1,34 @@
 """The hand-crafted reward of the paper's appendix (ground truth of the reward protocols).
 
-    r = -[ ((v - v_des) / v_max)^2 + lambda * ((g - g_des) / g_min)^2 ]
+    r = -[ ((v - v_des) / v_max)^2 + lambda * ((g - g_des) / g_min)^2 ]  -  P * ran_red
 
 with lambda = 1, v_max = 11 m/s, g_min = 25 m (paper, Sec. 5.3), where ``g`` is the gap to
 the preceding vehicle or to a red signal. The paper's figure that defines ``v_des`` and
 ``g_des`` is missing from its source; this is our reconstruction, from the text ("the vehicle
 desires to keep a speed as high as the max speed when possible, and to decelerate to a safe
-speed if it is too close to a preceding vehicle or a red traffic signal ... maintain a gap
-... larger or equal to the minimum gap"):
+speed if it is too close to a preceding vehicle or a red traffic signal. In addition, the
+vehicle aims to maintain a gap from the preceding vehicle larger or equal to the minimum
+gap"):
 
-* ``g_des = max(g, g_min)``: no gap penalty at or beyond the minimum gap, a quadratic one
-  inside it;
-* ``v_des = clip(v_l + (g - g_min) / tau_h, 0, v_max)`` with ``tau_h = 2 s``: the speed that
-  closes (or opens) the gap to ``g_min`` in ``tau_h`` relative to the obstacle's speed ``v_l``
-  (the leader's speed; 0 for a red or yellow signal, whose obstacle is the stop line minus a
-  stopping margin of ``STOP_MARGIN`` = 2 m). With nothing within reach, ``v_des = v_max``.
+* **Behind a leader** (speed ``v_l``, gap ``g``): ``g_des = max(g, g_min)``, no gap penalty at
+  or beyond the minimum gap and a quadratic one inside it; ``v_des = clip(v_l + (g - g_min) /
+  tau_h, 0, v_max)`` with ``tau_h = 2 s``, the speed that closes (or opens) the gap to
+  ``g_min`` in ``tau_h``.
+* **Before a red or yellow signal** nearer than the leader: the obstacle is the stop line
+  minus a stopping margin of ``STOP_MARGIN`` = 2 m, at gap ``g_s``. ``v_des = clip(g_s / tau_h,
+  0, v_max)`` (slow down to stop at the line) and **no gap term**: the text asks for the
+  minimum gap from the *preceding vehicle* only. (Our first reconstruction applied ``g_min``
+  to signals too; then every vehicle waiting at a red paid -1 per second, and the
+  reward-optimal policy learned to drive through reds: 28 violations on HZ-3 at ``ci``.)
+* **Running a red light** (crossing a stop line whose link is red during the step, as the
+  environment counts it: ``StepBatch.ran_red``) costs a one-off ``RED_LIGHT_PENALTY`` = 10.
+  A state-only reward cannot see a crossing (right after it the vehicle is on the junction
+  with nothing ahead), so without this term driving through saves the stop-and-go cost,
+  which is at most ~3 (braking from 11 m/s and accelerating back at 2 m/s^2 costs
+  sum_k ((11 - 2k) / 11)^2 ~ 2.4). The penalty is a few times that; it is part of the
+  ground truth, not something methods are told.
 
-The effective obstacle is the nearer of the leader and a red/yellow stop line.
+With nothing within reach, ``v_des = v_max`` and the reward is 0 at ``v = v_max``.
 """
 
 from __future__ import annotations
@@ -31,23 +43,40 @@ G_MIN = 25.0
 TAU_H = 2.0
 #: Metres before the stop line a vehicle should stop at a red or yellow signal.
 STOP_MARGIN = 2.0
+#: One-off reward for crossing a stop line on red (see the module docstring for the size).
+RED_LIGHT_PENALTY = 10.0
 
 
-def desired(v_l: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Desired speed and gap for obstacle speed ``v_l`` at gap ``g`` (vectorised)."""
+def desired(v_l: np.ndarray, g: np.ndarray, signal: np.ndarray | None = None
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Desired speed and gap for an obstacle of speed ``v_l`` at gap ``g`` (vectorised).
+
+    Args:
+        v_l: Obstacle speed (the leader's; 0 for a stop line).
+        g: Gap to the obstacle (m).
+        signal: True where the obstacle is a red/yellow stop line (no minimum gap applies);
+            None means a leader everywhere.
+    """
     v_des = np.clip(v_l + (g - G_MIN) / TAU_H, 0.0, V_MAX)
     g_des = np.maximum(g, G_MIN)
+    if signal is not None:
+        v_des = np.where(signal, np.clip(g / TAU_H, 0.0, V_MAX), v_des)
+        g_des = np.where(signal, g, g_des)
     return v_des, g_des
 
 
-def reward_from(v: np.ndarray, v_l: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """The reward of speed ``v`` behind an obstacle of speed ``v_l`` at gap ``g``."""
-    v_des, g_des = desired(v_l, g)
+def reward_from(v: np.ndarray, v_l: np.ndarray, g: np.ndarray,
+                signal: np.ndarray | None = None) -> np.ndarray:
+    """The reward of speed ``v`` behind an obstacle of speed ``v_l`` at gap ``g`` (no red-light
+    crossing); ``signal`` as in :func:`desired`."""
+    v_des, g_des = desired(v_l, g, signal)
     return -(((v - v_des) / V_MAX) ** 2 + LAMBDA * ((g - g_des) / G_MIN) ** 2)
 
 
-def obstacle(obs: np.ndarray, n_lanes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Own speed, obstacle speed and gap from observations (leader or red/yellow stop line)."""
+def obstacle(obs: np.ndarray, n_lanes: int
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Own speed, obstacle speed, gap, and whether the obstacle is a red/yellow stop line
+    (else the leader), from observations."""
     f = lambda name: obs[:, feature_index(name, n_lanes)].astype(np.float64)  # noqa: E731
     v = f("speed")
     gap, v_lead = f("gap"), f("leader_speed")
@@ -56,26 +85,32 @@ def obstacle(obs: np.ndarray, n_lanes: int) -> tuple[np.ndarray, np.ndarray, np.
     use_sig = stop & (g_sig < gap)
     g = np.where(use_sig, g_sig, gap)
     v_l = np.where(use_sig, 0.0, v_lead)
-    return v, v_l, g
+    return v, v_l, g, use_sig
 
 
-def handcrafted_reward(obs: np.ndarray, n_lanes: int) -> np.ndarray:
-    """Per-vehicle reward of observations ``[N, 11 + n_lanes]``."""
+def handcrafted_reward(obs: np.ndarray, n_lanes: int,
+                       ran_red: np.ndarray | None = None) -> np.ndarray:
+    """Per-vehicle reward of observations ``[N, 11 + n_lanes]``; ``ran_red`` (optional, ``[N]``)
+    flags vehicles that crossed a red stop line on the step into that state."""
     if len(obs) == 0:
         return np.zeros(0)
-    return reward_from(*obstacle(obs, n_lanes))
+    r = reward_from(*obstacle(obs, n_lanes))
+    if ran_red is not None:
+        r = r - RED_LIGHT_PENALTY * np.asarray(ran_red, dtype=np.float64)
+    return r
 
 
 class HandcraftedReward:
     """``reward_fn`` for :class:`~benchmark.env.core.TrafficSim`: the reward of the state a
-    vehicle reached after its action (for a vehicle that left, the state it left from)."""
+    vehicle reached after its action (for a vehicle that left, the state it left from), minus
+    the red-light penalty if it crossed a stop line on red during the step."""
 
     def __init__(self, n_lanes: int) -> None:
         self.n_lanes = n_lanes
 
     def __call__(self, obs: np.ndarray, act: np.ndarray, next_obs: np.ndarray,
-                 terminated: np.ndarray) -> np.ndarray:
-        return handcrafted_reward(next_obs, self.n_lanes)
+                 terminated: np.ndarray, ran_red: np.ndarray | None = None) -> np.ndarray:
+        return handcrafted_reward(next_obs, self.n_lanes, ran_red)
 
 
 def mean_reward(vehicle: np.ndarray, reward: np.ndarray) -> float:

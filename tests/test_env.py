@@ -354,6 +354,31 @@ def test_reckless_policy_runs_red_lights(tiny_scenario: Scenario) -> None:
 
 
 @pytest.mark.sumo
+def test_ran_red_flags_the_violations_and_reaches_the_reward(tiny_scenario: Scenario) -> None:
+    """StepBatch.ran_red names exactly the crossings SimStats counts; the reward sees them."""
+    seen: list[np.ndarray] = []
+
+    def reward_fn(obs, act, next_obs, terminated, ran_red):  # noqa: ANN001, ANN202
+        seen.append(ran_red.copy())
+        return np.zeros(len(obs))
+
+    flagged = 0
+    with _sim(tiny_scenario, seed=0, horizon=200.0) as sim:
+        sim.reward_fn = reward_fn
+        ids, obs = sim.reset()
+        done = False
+        while not done:
+            b = sim.step(np.full(len(ids), sim.v_max))
+            assert b.ran_red is not None and b.ran_red.shape == (len(b.prev_ids),)
+            assert not (b.ran_red & b.terminated).any()
+            flagged += int(b.ran_red.sum())
+            ids, obs, done = b.ids, b.obs, b.done
+        count = sim.stats.red_light_violations
+    assert count > 0 and flagged == count
+    assert sum(int(r.sum()) for r in seen) == count
+
+
+@pytest.mark.sumo
 def test_random_policy_collisions_are_counted(tiny_scenario: Scenario) -> None:
     # Speed mode 32 switches SUMO's safety off: random speeds must produce counted collisions.
     with _sim(tiny_scenario, seed=0, horizon=150.0) as sim:

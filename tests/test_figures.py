@@ -187,7 +187,7 @@ def test_task_figures_from_stored_runs(rendered: tuple[Path, F.TaskFigures]) -> 
                                              "training"]
     assert made.notes == ()
     assert sorted(p.name for p in folder.iterdir()) == sorted(
-        [f.path for f in made.figures] + ["reward_truth_vl0.svg", "reward_truth_vl11.svg"])
+        [f.path for f in made.figures] + ["reward_truth_vl0.svg", "reward_truth_vl11.svg", "reward_truth_red.svg"])
     by_key = {f.key: f for f in made.figures}
     # The paper's case-study vehicles are all present in this flow.
     assert "vehicles 20, 40, 60, 80, 100 (the paper's case-study vehicles)" in \
@@ -214,9 +214,10 @@ def test_missing_demonstrations_are_a_note_not_an_error(
 
 def test_reward_recovery_tasks_get_the_ground_truth(tmp_path: Path) -> None:
     made = F.task_figures("r", "reward-recovery", [], tmp_path)
-    assert [f.path for f in made.figures] == ["reward_truth_vl0.svg", "reward_truth_vl11.svg"]
-    assert "obstacle speed v_l = 0 m/s (a stopped leader or a red light)" in \
-        made.figures[0].caption
+    assert [f.path for f in made.figures] == ["reward_truth_vl0.svg", "reward_truth_vl11.svg", "reward_truth_red.svg"]
+    assert "behind a leader at v_l = 0 m/s (stopped)" in made.figures[0].caption
+    assert "red stop line" in made.figures[2].caption and "no minimum-gap term" in \
+        made.figures[2].caption
     # No runs, no other figure; other protocols get none at all.
     assert F.task_figures("x", "trajectory", [], tmp_path / "x").figures == ()
 

@@ -26,6 +26,36 @@ def test_reward_definition_exact_values() -> None:
     assert v_des[0] == pytest.approx(min(4 + 20 / 2, V_MAX)) and g_des[0] == 45.0
 
 
+def test_red_light_obstacle_has_no_gap_term_and_crossing_on_red_is_penalised() -> None:
+    from benchmark.reward import RED_LIGHT_PENALTY, TAU_H
+
+    red = np.array([True])
+    # Stopped at the stop line of a red light: nothing to improve, reward 0 (a stopped leader
+    # at the same gap would cost the full gap term).
+    assert reward_from(np.array([0.0]), np.array([0.0]), np.array([0.0]), red)[0] == 0.0
+    assert reward_from(np.array([0.0]), np.array([0.0]), np.array([0.0]))[0] == pytest.approx(-1.0)
+    # Approaching a red 10 m away: v_des = 10 / tau_h, no gap penalty.
+    v_des, g_des = desired(np.array([0.0]), np.array([10.0]), red)
+    assert v_des[0] == pytest.approx(10.0 / TAU_H) and g_des[0] == 10.0
+    # The penalty is a few times the stop-and-go cost it must outweigh (module docstring).
+    stop_and_go = sum(((V_MAX - 2 * k) / V_MAX) ** 2 for k in range(6))
+    assert RED_LIGHT_PENALTY > 3 * stop_and_go
+
+
+def test_handcrafted_reward_charges_the_crossing_once(tiny_scenario) -> None:
+    from benchmark.env.core import TrafficSim, feature_index
+    from benchmark.reward import RED_LIGHT_PENALTY, HandcraftedReward
+
+    m = len(TrafficSim(tiny_scenario, seed=0, horizon=1.0).lane_ids)
+    obs = np.zeros((2, 11 + m), np.float32)
+    obs[:, feature_index("speed", m)] = V_MAX
+    obs[:, feature_index("gap", m)] = 200.0
+    obs[:, feature_index("signal", m)] = 1.0
+    obs[:, feature_index("signal_distance", m)] = 200.0
+    r = HandcraftedReward(m)(obs, np.zeros(2), obs, np.zeros(2, bool), np.array([False, True]))
+    assert r[0] == 0.0 and r[1] == pytest.approx(-RED_LIGHT_PENALTY)
+
+
 def test_mean_reward_averages_per_vehicle_first() -> None:
     veh = np.array([0, 0, 0, 1])
     rew = np.array([-1.0, -1.0, -1.0, 0.0])

@@ -81,6 +81,9 @@ class StepBatch:
         obs: ``[len(ids), obs_dim]`` their observations.
         done: The episode is over (horizon reached or nothing left to simulate); agents still
             present are truncated, not terminated.
+        ran_red: ``[len(prev_ids)]`` True where the agent crossed its stop line on red this
+            step (the events counted in :attr:`SimStats.red_light_violations`); None from
+            environments that do not track signals.
     """
 
     prev_ids: list[str]
@@ -90,6 +93,7 @@ class StepBatch:
     ids: list[str]
     obs: np.ndarray
     done: bool
+    ran_red: np.ndarray | None = None
 
 
 class _Getters:
@@ -173,8 +177,9 @@ class TrafficSim:
             ignored; observations and trajectories are still produced.
         route_file: Route file to use instead of the scenario's (e.g. an expert's vTypes).
         record: Keep a :class:`TrajectoryLog`.
-        reward_fn: Optional ``f(obs_before, actions, obs_after, terminated) -> rewards`` used for
-            :attr:`StepBatch.reward` (e.g. the hand-crafted reward).
+        reward_fn: Optional ``f(obs_before, actions, obs_after, terminated, ran_red) -> rewards``
+            used for :attr:`StepBatch.reward` (e.g. the hand-crafted reward); ``ran_red`` flags
+            the agents that crossed a stop line on red during the step.
         extra_sumo_options: Raw SUMO options appended to the command line.
     """
 
@@ -396,15 +401,17 @@ class TrafficSim:
         next_obs = np.where(terminated[:, None], prev_obs, self._obs[np.maximum(j, 0)]) \
             if len(prev_vidx) and len(self._obs) else prev_obs.copy()
         n_prev = len(prev_ids)
+        ran_red = (self._ran_red[np.maximum(j, 0)] & ~terminated) \
+            if n_prev and len(self._ran_red) else np.zeros(n_prev, dtype=bool)
         if self.reward_fn is not None and n_prev:
             # Uncontrolled (expert) runs: the action is the speed SUMO chose for the step.
             acts = applied if applied is not None else next_obs[:, len(self.lane_ids) + 3]
-            reward = np.asarray(self.reward_fn(prev_obs, acts, next_obs, terminated),
+            reward = np.asarray(self.reward_fn(prev_obs, acts, next_obs, terminated, ran_red),
                                 dtype=np.float32)
         else:
             reward = np.zeros(n_prev, dtype=np.float32)
         return StepBatch(list(prev_ids), next_obs, reward, terminated, list(self._ids),
-                         self._obs.copy(), self._done)
+                         self._obs.copy(), self._done, ran_red)
 
     def current_state(self) -> dict[str, np.ndarray]:
         """Vehicle index, lane, route position and speed of the current agents (ids order)."""
@@ -562,8 +569,11 @@ class TrafficSim:
         # one that governed its movement (SUMO switches signals at the start of a step).
         app_off = self._app_off[vidx]
         crossed = (app_off >= 0) & (self._lane_edge[lk] != self._app_edge[vidx])
+        ran_red = np.zeros(n, dtype=bool)
         if crossed.any():
-            st.red_light_violations += int(_IS_RED[states[app_off[crossed]]].sum())
+            ran_red[crossed] = _IS_RED[states[app_off[crossed]]]
+            st.red_light_violations += int(ran_red.sum())
+        self._ran_red = ran_red  # rows of the current agents; read by step()
         self._app_off[vidx] = np.where(has_sig, off, -1)
         self._app_edge[vidx] = self._lane_edge[lk]
 

@@ -76,7 +76,7 @@ class TrafficParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         controlled: If False, SUMO's own car-following model drives and actions are ignored.
         route_file: Route file to use instead of the scenario's.
         record: Keep a :class:`~benchmark.env.core.TrajectoryLog` (``env.sim.log``).
-        reward_fn: Optional ``f(obs_before, actions, obs_after, terminated) -> rewards``.
+        reward_fn: Optional ``f(obs_before, actions, obs_after, terminated, ran_red) -> rewards``.
         extra_sumo_options: Raw SUMO options appended to the command line.
 
     Attributes:
