@@ -176,12 +176,14 @@ def learned_expert(task: Any, horizon: float, seed: int, *, scenario: Any,
     from benchmark.evaluate import demonstrations_for
     from benchmark.plugins import SumoModel
     from benchmark.scenario import CACHE_ROOT
-    from benchmark.versioning import EVAL_CODE, code_hash
+    from benchmark.versioning import EVAL_CODE, code_hash, methods_code_hash
     from methods._learned import BetaSpeedPolicy, fit_bc
     from methods._nets import BetaPolicy
 
+    # Keyed on the harness code and on the shared learner code it trains with.
     key = (f"{task.dataset}-{scenario.key}-h{horizon:g}-s{seed}-e{EXPERT_EPISODES}"
-           f"-a{task.dynamics.accel:g}-d{task.dynamics.decel:g}-c{code_hash(EVAL_CODE)}")
+           f"-a{task.dynamics.accel:g}-d{task.dynamics.decel:g}-c{code_hash(EVAL_CODE)}"
+           f"-m{methods_code_hash()}")
     folder = (cache or CACHE_ROOT / "experts") / key
     info_path = folder / "expert.json"
     if info_path.is_file():
@@ -240,12 +242,12 @@ def learned_expert_demos(task: Any, horizon: float, seed: int, *, scenario: Any)
     from benchmark.demos import Demonstrations, record
     from benchmark.env.core import TrafficSim
     from benchmark.scenario import CACHE_ROOT
-    from benchmark.versioning import EVAL_CODE, code_hash
+    from benchmark.versioning import EVAL_CODE, code_hash, methods_code_hash
     from methods._learned import BetaSpeedPolicy
 
     pol, info = learned_expert(task, horizon, seed, scenario=scenario)
     key = (f"{task.dataset}-reward-optimal-{scenario.key}-h{horizon:g}-s{seed}"
-           f"-c{code_hash(EVAL_CODE)}")
+           f"-c{code_hash(EVAL_CODE)}-m{methods_code_hash()}")
     folder = CACHE_ROOT / "demos" / key
     if (folder / "manifest.json").is_file():
         return Demonstrations.load(folder)

@@ -156,12 +156,14 @@ def run_dir_for(root: Path, profile: str, task_id: str, method: str, rep: int) -
 def config_hash(task: Any, profile: str, method: str, plugin_hash: str, params: dict[str, Any],
                 rep: int, seeds: dict[str, int]) -> str:
     """Hash of everything that determines a run's result."""
-    from benchmark.versioning import code_hash, eval_code
+    from benchmark.versioning import code_hash, eval_code, methods_code_hash
 
-    blob = json.dumps({"task": task.config_hash(), "profile": profile, "method": method,
-                       "plugin": plugin_hash, "params": params, "rep": rep, "seeds": seeds,
-                       "eval": EVAL_VERSION, "code": code_hash(eval_code(task.protocol))},
-                      sort_keys=True, default=str)
+    key = {"task": task.config_hash(), "profile": profile, "method": method,
+           "plugin": plugin_hash, "params": params, "rep": rep, "seeds": seeds,
+           "eval": EVAL_VERSION, "code": code_hash(eval_code(task.protocol))}
+    if task.protocol != "trajectory":  # its demonstrations come from the PS-TRPO-trained expert
+        key["expert_code"] = methods_code_hash()
+    blob = json.dumps(key, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 

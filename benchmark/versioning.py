@@ -13,6 +13,7 @@ import hashlib
 from pathlib import Path
 
 _PKG = Path(__file__).resolve().parent
+_METHODS = _PKG.parent / "methods"
 
 #: Files whose code determines recorded demonstrations.
 DEMO_CODE = ("env/core.py", "demos.py", "experts.py", "scenario.py", "convert.py")
@@ -38,6 +39,22 @@ def code_hash(files: tuple[str, ...]) -> str:
     h = hashlib.sha256()
     for rel in files:
         p = _PKG / rel
+        h.update(rel.encode())
+        h.update(p.read_bytes() if p.is_file() else b"<missing>")
+    return h.hexdigest()[:12]
+
+
+#: The shared learner modules the harness itself trains with (the reward-optimal expert:
+#: behavioural cloning warm start, then PS-TRPO on the hand-crafted reward).
+EXPERT_TRAINER_CODE = ("_learned.py", "_nets.py", "_ps_trpo.py")
+
+
+@functools.cache
+def methods_code_hash(files: tuple[str, ...] = EXPERT_TRAINER_CODE) -> str:
+    """sha256 prefix over files of the ``methods`` folder, as :func:`code_hash`."""
+    h = hashlib.sha256()
+    for rel in files:
+        p = _METHODS / rel
         h.update(rel.encode())
         h.update(p.read_bytes() if p.is_file() else b"<missing>")
     return h.hexdigest()[:12]

@@ -37,7 +37,7 @@ import torch
 from torch import nn
 
 from methods._learned import ExpertTransitions
-from methods._nets import mlp
+from methods._nets import adam, mlp
 from methods._ps_trpo import PSTRPO
 
 
@@ -120,7 +120,7 @@ class AdversarialTrainer:
         self.rng = np.random.default_rng(seed)
         self.std = Standardizer(expert.obs)
         self.low, self.high = algo.policy.low, algo.policy.high
-        self.opt = torch.optim.Adam(disc.parameters(), lr=config.lr)
+        self.opt = adam(disc.parameters(), lr=config.lr)
         self.iteration = 0
 
     # -- tensors --------------------------------------------------------------------------------
@@ -149,22 +149,27 @@ class AdversarialTrainer:
             # while the discriminator trains, so it is computed once, not per minibatch.
             e = self.expert.sample(n, self.rng)
             ex = self._batch(e["obs"], e["act"], e["next_obs"], e["terminal"])
-            perm = self.rng.permutation(n)
+            # Policy rows then expert rows in one tensor each, so a minibatch (b policy + b
+            # expert rows) is one forward pass: the networks are tiny and per-call overhead,
+            # not arithmetic, is what costs at batch 64.
+            joint = [torch.cat([xp, xe]) for xp, xe in zip(pol, ex)]
+            perm = torch.from_numpy(self.rng.permutation(n))
             for s in range(0, n, bs):
-                idx = torch.from_numpy(perm[s:s + bs])
-                lp = self.disc.logit(*(x[idx] for x in pol))
-                le = self.disc.logit(*(x[idx] for x in ex))
+                idx = perm[s:s + bs]
+                b = len(idx)
+                out = self.disc.logit(*(x[torch.cat([idx, idx + n])] for x in joint))
+                lp, le = out[:b], out[b:]
                 loss = bce(le, torch.ones_like(le)) + bce(lp, torch.zeros_like(lp))
                 self.opt.zero_grad()
                 loss.backward()
                 self.opt.step()
-                losses.append(float(loss.detach()))
+                losses.append(loss.detach())
         with torch.no_grad():
             e = self.expert.sample(min(n, 4096), self.rng)
             acc_e = float((self.disc.logit(*self._batch(e["obs"], e["act"], e["next_obs"],
                                                         e["terminal"])) > 0).float().mean())
             acc_p = float((self.disc.logit(*pol) < 0).float().mean())
-        return {"disc_loss": float(np.mean(losses)) if losses else float("nan"),
+        return {"disc_loss": float(torch.stack(losses).mean()) if losses else float("nan"),
                 "disc_accuracy_expert": acc_e, "disc_accuracy_policy": acc_p}
 
     @torch.no_grad()

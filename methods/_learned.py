@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from methods._nets import BetaPolicy
+from methods._nets import BetaPolicy, adam
 
 
 class BetaSpeedPolicy:
@@ -66,7 +66,7 @@ def fit_bc(policy: BetaPolicy, obs: np.ndarray, actions: np.ndarray, *, epochs: 
     # Copies: demonstration arrays are read-only, and torch wants writable memory.
     o = torch.tensor(np.asarray(obs), dtype=torch.float32)
     a = torch.tensor(np.asarray(actions), dtype=torch.float32)
-    opt = torch.optim.Adam(policy.actor.parameters(), lr=lr, weight_decay=weight_decay)
+    opt = adam(policy.actor.parameters(), lr=lr, weight_decay=weight_decay)
     n = len(o)
     history: list[float] = []
     for ep in range(epochs):

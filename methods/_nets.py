@@ -23,6 +23,7 @@ Conventions used throughout:
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import torch
@@ -89,6 +90,18 @@ def beta_action_log_prob(dist: Beta, a: torch.Tensor, low: float, high: float) -
 def beta_action_entropy(dist: Beta, low: float, high: float) -> torch.Tensor:
     """Differential entropy of the action ``a = low + (high - low) x`` (nats), shape ``[N]``."""
     return dist.entropy() + float(np.log(high - low))
+
+
+def adam(params: Any, lr: float, weight_decay: float = 0.0) -> torch.optim.Adam:
+    """Adam with torch's fused CPU kernel: one call per step, not a Python loop over tensors.
+
+    The minibatch loops of the paper's settings (batch 64, 5 discriminator and 10 critic
+    epochs per update) take thousands of tiny steps, where the optimiser's per-tensor overhead
+    dominates: fused is ~1.5x faster per step than the default (measured on this project's
+    CPU with the 32x32 networks). Same algorithm; floating-point results differ from the
+    unfused one in the last bits only.
+    """
+    return torch.optim.Adam(params, lr=lr, weight_decay=weight_decay, fused=True)
 
 
 def mlp(in_dim: int, hidden: Sequence[int], out_dim: int, out_gain: float) -> nn.Sequential:

@@ -87,7 +87,8 @@ from torch import nn
 from torch.distributions import Beta, kl_divergence
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
-from methods._nets import UNIT_EPS, BetaActor, BetaPolicy, Critic, beta_action_entropy, beta_action_log_prob
+from methods._nets import (UNIT_EPS, BetaActor, BetaPolicy, Critic, adam, beta_action_entropy,
+                          beta_action_log_prob)
 
 #: ``reward_fn(obs, act, next_obs, terminated) -> reward``: batch of the whole rollout,
 #: shapes ``[T, obs_dim]``, ``[T]``, ``[T, obs_dim]``, ``[T]`` (bool) -> ``[T]``.
@@ -659,7 +660,7 @@ class PSTRPO:
             self.policy = BetaPolicy(obs_dim, action_low, action_high, cfg.hidden)
             self.critic = Critic(obs_dim, cfg.hidden)
             self._torch_rng = torch.get_rng_state()
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr)
+        self.critic_opt = adam(self.critic.parameters(), lr=cfg.critic_lr)
         self.cursor = EpisodeCursor()
         self.iteration = 0
         self.env_steps = 0
@@ -768,16 +769,16 @@ class PSTRPO:
         n = len(ro)
         losses: list[float] = []
         for _ in range(cfg.critic_epochs):
-            perm = self.rng.permutation(n)
+            perm = torch.from_numpy(self.rng.permutation(n))
             epoch_losses = []
             for s in range(0, n, cfg.batch_size):
-                idx = torch.from_numpy(perm[s : s + cfg.batch_size])
+                idx = perm[s : s + cfg.batch_size]
                 loss = nn.functional.mse_loss(self.critic(z[idx]), ret[idx])
                 self.critic_opt.zero_grad()
                 loss.backward()
                 self.critic_opt.step()
-                epoch_losses.append(float(loss.detach()))
-            losses = epoch_losses
+                epoch_losses.append(loss.detach())  # no float() per step: one sync per epoch
+            losses = [float(x) for x in torch.stack(epoch_losses)] if epoch_losses else []
         var_ret = float(np.var(ret_np))
         explained = float(1.0 - np.var(ret_np - values) / var_ret) if var_ret > 0 else float("nan")
         return {

@@ -16,3 +16,19 @@ def test_trajectory_runs_do_not_depend_on_the_reward_code() -> None:
     assert eval_code("reward-recovery") == EVAL_CODE
     # The environment and the metrics key every protocol.
     assert {"env/core.py", "metrics.py", "evaluate.py"} <= set(TRAJECTORY_CODE)
+
+
+def test_reward_protocol_runs_depend_on_the_expert_trainer_code(monkeypatch) -> None:
+    """The reward-optimal expert is trained with methods/_ps_trpo.py: editing it invalidates
+    reward-protocol runs (and the expert cache), not trajectory runs."""
+    from benchmark import versioning
+    from benchmark.runner import config_hash
+    from benchmark.tasks import load_tasks
+
+    tasks = load_tasks()
+    traj, rew = tasks.get("tiny/trajectory-v0"), tasks.get("tiny/reward-recovery-v0")
+    args = ("ci", "X", "h", {}, 0, {"eval": 1})
+    before = (config_hash(traj, *args), config_hash(rew, *args))
+    monkeypatch.setattr(versioning, "methods_code_hash", lambda files=(): "edited")
+    after = (config_hash(traj, *args), config_hash(rew, *args))
+    assert after[0] == before[0] and after[1] != before[1]
