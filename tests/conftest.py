@@ -7,7 +7,9 @@ machines without SUMO.
 
 from __future__ import annotations
 
+import contextlib
 import functools
+from collections.abc import Iterator
 
 import pytest
 
@@ -45,3 +47,43 @@ def tiny_scenario() -> Scenario:
         pytest.skip(f"SUMO unavailable: {reason}")
     # Building converts with SUMO's netconvert (cached after the first time).
     return build("tiny")
+
+
+@contextlib.contextmanager
+def _process_state_restored() -> Iterator[None]:
+    """Undo the process-wide settings that ``benchmark.runner.execute`` makes when a test runs
+    it in this process (SIGALRM handler and timer, global numpy seed, torch threads)."""
+    import signal
+
+    import numpy as np
+
+    handler = signal.getsignal(signal.SIGALRM)
+    np_state = np.random.get_state()
+    try:
+        import torch
+
+        threads = torch.get_num_threads()
+    except ImportError:  # pragma: no cover
+        torch, threads = None, 0
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, handler)
+        np.random.set_state(np_state)
+        if torch is not None:
+            torch.set_num_threads(threads)
+
+
+@pytest.fixture(scope="module")
+def restore_process_state() -> Iterator[None]:
+    """Module-wide :func:`_process_state_restored` (for modules that call ``execute``)."""
+    with _process_state_restored():
+        yield
+
+
+@pytest.fixture
+def restore_process_state_each() -> Iterator[None]:
+    """Per-test :func:`_process_state_restored`."""
+    with _process_state_restored():
+        yield

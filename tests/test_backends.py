@@ -88,11 +88,9 @@ def layout(results: Path) -> set[str]:
 
 
 @pytest.fixture(scope="module", autouse=True)
-def _restore_process_state() -> Any:
-    handler = signal.getsignal(signal.SIGALRM)
-    yield
-    signal.setitimer(signal.ITIMER_REAL, 0)
-    signal.signal(signal.SIGALRM, handler)
+def _restore_process_state(restore_process_state: None) -> None:
+    """execute() runs in this process here: undo its process-wide settings afterwards
+    (tests/conftest.py)."""
 
 
 # ---------------------------------------------------------------------------------------------

@@ -19,7 +19,6 @@ import json
 import os
 import re
 import shutil
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -111,23 +110,10 @@ def copy_plugins(folder: Path, *names: str) -> list[str]:
     return [str(shutil.copy(TEST_PLUGINS / n, folder / n)) for n in names]
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _restore_process_state() -> Any:
-    """execute() runs in this process in some tests: undo its process-wide settings."""
-    handler = signal.getsignal(signal.SIGALRM)
-    np_state = np.random.get_state()
-    try:
-        import torch
-
-        threads = torch.get_num_threads()
-    except ImportError:  # pragma: no cover
-        torch, threads = None, 0
-    yield
-    signal.setitimer(signal.ITIMER_REAL, 0)
-    signal.signal(signal.SIGALRM, handler)
-    np.random.set_state(np_state)
-    if torch is not None:
-        torch.set_num_threads(threads)
+@pytest.fixture(scope="module", autouse=True)
+def _restore_process_state(restore_process_state: None) -> None:
+    """execute() runs in this process here: undo its process-wide settings afterwards
+    (tests/conftest.py)."""
 
 
 # ---------------------------------------------------------------------------------------------

@@ -26,7 +26,6 @@ import inspect
 import json
 import math
 import shutil
-import signal
 import subprocess
 import sys
 import textwrap
@@ -91,23 +90,9 @@ def _metric_frame(run_dir: Path) -> pd.DataFrame:
 
 
 @pytest.fixture(scope="module", autouse=True)
-def _restore_process_state() -> Any:
-    """execute() runs in this process here: undo its process-wide settings (SIGALRM handler,
-    global numpy seed, torch threads) so later test modules see the usual defaults."""
-    handler = signal.getsignal(signal.SIGALRM)
-    np_state = np.random.get_state()
-    try:
-        import torch
-
-        threads = torch.get_num_threads()
-    except ImportError:  # pragma: no cover
-        torch, threads = None, 0
-    yield
-    signal.setitimer(signal.ITIMER_REAL, 0)
-    signal.signal(signal.SIGALRM, handler)
-    np.random.set_state(np_state)
-    if torch is not None:
-        torch.set_num_threads(threads)
+def _restore_process_state(restore_process_state: None) -> None:
+    """execute() runs in this process here: undo its process-wide settings afterwards
+    (tests/conftest.py)."""
 
 
 @pytest.fixture(scope="module")

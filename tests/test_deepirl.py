@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import math
-import signal
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -248,16 +247,9 @@ def test_bad_choices_are_rejected(tmp_path: Path) -> None:
 
 
 @pytest.fixture(scope="module", autouse=True)
-def _restore_process_state() -> Any:
-    """execute() runs in this process: undo its process-wide settings afterwards."""
-    handler = signal.getsignal(signal.SIGALRM)
-    np_state = np.random.get_state()
-    threads = torch.get_num_threads()
-    yield
-    signal.setitimer(signal.ITIMER_REAL, 0)
-    signal.signal(signal.SIGALRM, handler)
-    np.random.set_state(np_state)
-    torch.set_num_threads(threads)
+def _restore_process_state(restore_process_state: None) -> None:
+    """execute() runs in this process here: undo its process-wide settings afterwards
+    (tests/conftest.py)."""
 
 
 @pytest.fixture(scope="module")

@@ -13,9 +13,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import signal
 import xml.etree.ElementTree as ET
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -463,18 +461,9 @@ def _plan(**kwargs: Any) -> tuple[list[Any], list[Any]]:
 
 
 @pytest.fixture
-def _restore_process_state() -> Iterator[None]:
-    """execute() sets SIGALRM, the global numpy seed and torch's threads: undo them."""
-    handler = signal.getsignal(signal.SIGALRM)
-    state = np.random.get_state()
-    import torch
-
-    threads = torch.get_num_threads()
-    yield
-    signal.setitimer(signal.ITIMER_REAL, 0)
-    signal.signal(signal.SIGALRM, handler)
-    np.random.set_state(state)
-    torch.set_num_threads(threads)
+def _restore_process_state(restore_process_state_each: None) -> None:
+    """execute() sets SIGALRM, the global numpy seed and torch's threads: undo them
+    (tests/conftest.py)."""
 
 
 @pytest.mark.usefixtures("_restore_process_state")

@@ -119,25 +119,9 @@ def tasks_copy(folder: Path, wall_time: float | None = None) -> Path:
 
 
 @pytest.fixture(scope="module", autouse=True)
-def _restore_process_state() -> Any:
-    """Some tests call execute() in this process: undo its process-wide settings (SIGALRM
-    handler, global numpy seed, torch threads) so later test modules see the defaults."""
-    import numpy as np
-
-    handler = signal.getsignal(signal.SIGALRM)
-    np_state = np.random.get_state()
-    try:
-        import torch
-
-        threads = torch.get_num_threads()
-    except ImportError:  # pragma: no cover
-        torch, threads = None, 0
-    yield
-    signal.setitimer(signal.ITIMER_REAL, 0)
-    signal.signal(signal.SIGALRM, handler)
-    np.random.set_state(np_state)
-    if torch is not None:
-        torch.set_num_threads(threads)
+def _restore_process_state(restore_process_state: None) -> None:
+    """execute() runs in this process here: undo its process-wide settings afterwards
+    (tests/conftest.py)."""
 
 
 @pytest.fixture(scope="module")
