@@ -735,12 +735,42 @@ def task_figures(task_id: str, protocol: str, runs: Sequence[StoredRun], folder:
     _training_figures(task_id, by_method, folder, figs, calibrated)
     if protocol == "reward-recovery":
         figs += ground_truth_figures(folder)
+    if protocol in ("reward-recovery", "dynamics-transfer"):
+        notes += expert_quality_notes(runs)
     return TaskFigures(tuple(figs), tuple(notes))
+
+
+def expert_quality_notes(runs: Sequence[StoredRun]) -> list[str]:
+    """One line per reward-optimal expert the runs learned from: its quality check.
+
+    The issue's check (and the reader's question) is whether the PS-TRPO expert beats SUMO's
+    own driver under the reward it was trained on; if not, the Expert row is no upper bound.
+    """
+    seen: dict[str, str] = {}
+    for r in runs:
+        info = (r.manifest or {}).get("expert")
+        if not isinstance(info, dict) or "mean_reward" not in info:
+            continue
+        try:
+            mine, sumo = float(info["mean_reward"]), float(info["sumo_idm_mean_reward"])
+        except (KeyError, TypeError, ValueError):
+            continue
+        verdict = ("better than SUMO's IDM" if info.get("better_than_sumo") else
+                   "NOT better than SUMO's IDM: read the Expert row as a weak reference, "
+                   "not an upper bound")
+        line = (f"Reward-optimal expert (seed {info.get('seed')}, {info.get('episodes')} PS-TRPO "
+                f"episodes after a BC warm start on IDM): mean reward {mine:.3f} vs {sumo:.3f} "
+                f"for SUMO's IDM under the same reward, {verdict}; "
+                f"{info.get('red_light_violations', float('nan')):g} red-light violations and "
+                f"{info.get('collisions', float('nan')):g} collisions in its check run.")
+        seen.setdefault(str(info.get("seed")), line)
+    return list(seen.values())
 
 
 __all__ = [
     "CASE_STUDY_VEHICLES", "DEFAULT_GAPS", "DEFAULT_OBSTACLE_SPEEDS", "DEFAULT_SPEEDS",
-    "STYLE", "StoredRun", "calibration_figure", "ground_truth_figures", "ground_truth_reward",
+    "STYLE", "StoredRun", "calibration_figure", "expert_quality_notes", "ground_truth_figures",
+    "ground_truth_reward",
     "load_run", "method_color", "position_time_figure", "read_calibration_curve",
     "read_diagnostics", "reward_heatmap", "rmse_time_figure", "save_svg", "select_vehicles",
     "style", "task_figures", "training_figure", "training_keys",

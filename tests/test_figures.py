@@ -295,3 +295,20 @@ def test_method_colors_are_stable() -> None:
     assert F.method_color("PS-AIRL") == "#1f77b4"
     assert F.method_color("Some-New-Method") == F.method_color("Some-New-Method")
     assert F.EXPERT_COLOR == "#d62728"
+
+
+def test_reward_tasks_state_the_experts_quality_check(tmp_path: Path) -> None:
+    """A reward-optimal expert that does not beat SUMO's IDM is flagged on the task page."""
+    def run(rep: int, better: bool) -> F.StoredRun:
+        info = {"seed": 7, "episodes": 20, "mean_reward": -0.146, "sumo_idm_mean_reward": -0.127,
+                "better_than_sumo": better, "red_light_violations": 27.0, "collisions": 0.0}
+        return F.StoredRun("Expert", rep, tmp_path, {"expert": info})
+
+    notes = F.expert_quality_notes([run(0, False), run(1, False)])
+    assert len(notes) == 1  # one expert (same seed), however many runs learned from it
+    assert "-0.146 vs -0.127" in notes[0] and "NOT better" in notes[0]
+    assert "27 red-light violations" in notes[0]
+    assert "better than SUMO's IDM;" in F.expert_quality_notes([run(0, True)])[0]
+    made = F.task_figures("r", "dynamics-transfer", [run(0, False)], tmp_path / "r")
+    assert any("NOT better" in n for n in made.notes)
+    assert F.expert_quality_notes([F.StoredRun("BC", 0, tmp_path, {})]) == []
