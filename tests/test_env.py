@@ -365,14 +365,14 @@ def test_ran_red_flags_the_violations_and_reaches_the_reward(tiny_scenario: Scen
     flagged = 0
     with _sim(tiny_scenario, seed=0, horizon=200.0) as sim:
         sim.reward_fn = reward_fn
-        ids, obs = sim.reset()
+        ids, _ = sim.reset()
         done = False
         while not done:
             b = sim.step(np.full(len(ids), sim.v_max))
             assert b.ran_red is not None and b.ran_red.shape == (len(b.prev_ids),)
             assert not (b.ran_red & b.terminated).any()
             flagged += int(b.ran_red.sum())
-            ids, obs, done = b.ids, b.obs, b.done
+            ids, done = b.ids, b.done
         count = sim.stats.red_light_violations
     assert count > 0 and flagged == count
     assert sum(int(r.sum()) for r in seen) == count
