@@ -199,6 +199,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         jobs = _count(args.jobs, "--jobs")
         workers = _count(args.workers, "--workers") or 1
+        max_reps = _count(args.reps, "--reps")
         grace = _seconds(args.kill_grace, "--kill-grace")
     except UsageError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -213,7 +214,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     results = Path(args.results or DEFAULT_RESULTS)
     runs, skipped = plan(reg, plugins, profile=args.profile, tasks=args.tasks,
                          methods=args.methods, results=results, n_workers=workers,
-                         extra_plugins=args.plugin)
+                         extra_plugins=args.plugin, max_reps=max_reps or None)
     if args.dry_run:
         for pr in runs:
             print(f"{pr.state:7s} {pr.spec.run_id}   seeds={pr.spec.seeds}")
@@ -406,6 +407,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-wait", action="store_true",
                    help="skip runs another runner holds instead of waiting for them")
     s.add_argument("--results", default=None, help="results folder (default: results/)")
+    s.add_argument("--reps", default=None, metavar="N",
+                   help="only the first N repetitions of each task (default: all the profile's "
+                        "seeds); a later run without it reuses them and adds the rest")
     s.add_argument("--force", action="store_true", help="re-run finished runs too")
     s.add_argument("--dry-run", action="store_true", help="print the grid and what is cached, run nothing")
     s.add_argument("--report", action="store_true", help="render the report afterwards")

@@ -178,7 +178,8 @@ def read_manifest(run_dir: Path) -> dict[str, Any] | None:
 
 def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[str] | None,
          methods: list[str] | None, results: Path, n_workers: int = 1,
-         extra_plugins: list[str] | None = None) -> tuple[list[PlannedRun], list[SkippedCell]]:
+         extra_plugins: list[str] | None = None,
+         max_reps: int | None = None) -> tuple[list[PlannedRun], list[SkippedCell]]:
     """Expand the grid and mark what is cached.
 
     Args:
@@ -190,6 +191,9 @@ def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[st
         results: Results root.
         n_workers: Processes a method may use inside a run.
         extra_plugins: External plugin specs (recorded in the reproduce command).
+        max_reps: Plan only repetitions ``0 .. max_reps - 1`` of each task (None: all the
+            profile's seeds). Seeds do not depend on it, so a later full plan reuses these
+            runs and adds the rest.
     """
     from benchmark.plugins import get_plugin
 
@@ -213,7 +217,7 @@ def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[st
                                            f"{cls.name} does not take part in {task.protocol}"))
                 continue
             params = dataclasses.asdict(cls.make_params(profile=profile))
-            for rep in range(prof.seeds):
+            for rep in range(prof.seeds if max_reps is None else min(prof.seeds, max_reps)):
                 seeds = {
                     "demo": derive_seed(registry.base_seed, PURPOSE_DEMO, task.id, 0),
                     "train": derive_seed(registry.base_seed, PURPOSE_TRAIN, task.id, rep),

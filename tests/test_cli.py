@@ -174,6 +174,21 @@ def test_dry_run_prints_grid_with_cached_and_todo(stored: Path) -> None:
     assert not (stored / PROFILE / "tiny__krauss-sanity-v0").exists()
 
 
+def test_reps_plans_the_first_repetitions_with_the_seeds_of_a_full_plan(tmp_path: Path) -> None:
+    def grid(*extra: str) -> dict[str, str]:
+        proc = cli("run", "--profile", "paper", "--tasks", "hz3/trajectory-v0", "--methods",
+                   "Expert", "--results", str(tmp_path / "r"), "--dry-run", *extra)
+        assert proc.returncode == 0, proc.stderr
+        return dict(re.findall(r"^\w+\s+(\S+)\s+seeds=(\{.*\})$", proc.stdout, re.M))
+
+    full, first = grid(), grid("--reps", "1")
+    assert len(full) == 3 and list(first) == ["paper/hz3/trajectory-v0/Expert/rep0"]
+    assert first.items() <= full.items()  # same run ids, same seeds: resumable into the full grid
+    assert grid("--reps", "9") == full
+    bad = cli("run", "--tasks", "tiny/*", "--reps", "0", "--dry-run")
+    assert bad.returncode == 2 and "--reps must be a whole number >= 1" in bad.stderr
+
+
 def test_dry_run_of_an_unknown_method_is_an_error(tmp_path: Path) -> None:
     proc = cli("run", "--profile", PROFILE, "--tasks", "tiny/*", "--methods", "Expertt",
                "--results", str(tmp_path / "r"), "--dry-run")
