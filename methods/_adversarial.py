@@ -29,13 +29,15 @@ scaled to [0, 1].
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import torch
 from torch import nn
 
+from methods import _npmlp
 from methods._learned import ExpertTransitions
 from methods._nets import adam, mlp
 from methods._ps_trpo import PSTRPO
@@ -141,6 +143,48 @@ class AdversarialTrainer:
         large expert minibatch; returns accuracies and loss."""
         n = len(ro)
         pol = self._batch(ro.obs, ro.actions, ro.next_obs, ro.terminated)
+        if _npmlp.ENABLED:
+            disc_loss = self._train_discriminator_numpy(ro, pol)
+        else:
+            disc_loss = self._train_discriminator_torch(ro, pol)
+        with torch.no_grad():
+            e = self.expert.sample(min(n, 4096), self.rng)
+            acc_e = float((self.disc.logit(*self._batch(e["obs"], e["act"], e["next_obs"],
+                                                        e["terminal"])) > 0).float().mean())
+            acc_p = float((self.disc.logit(*pol) < 0).float().mean())
+        return {"disc_loss": disc_loss,
+                "disc_accuracy_expert": acc_e, "disc_accuracy_policy": acc_p}
+
+    def _train_discriminator_numpy(self, ro: Any, pol: tuple[torch.Tensor, ...]) -> float:
+        """The loop of :meth:`_train_discriminator_torch` in numpy (``methods._npmlp``): same
+        expert draws and permutations from ``self.rng``, same Adam; returns the mean loss.
+
+        At batch 64 a torch step is almost all per-call overhead; the weights and the Adam
+        state go torch -> numpy -> torch around the loop, so nothing else sees a difference.
+        """
+        n = len(ro)
+
+        def draw_expert() -> _npmlp.DiscBatch:
+            e = self.expert.sample(n, self.rng)
+            return tuple(x.numpy() for x in  # type: ignore[return-value]
+                         self._batch(e["obs"], e["act"], e["next_obs"], e["terminal"]))
+
+        pol_np: _npmlp.DiscBatch = tuple(x.numpy() for x in pol)  # type: ignore[assignment]
+        kw: dict[str, Any] = {"epochs": self.cfg.disc_epochs, "batch_size": self.cfg.batch_size,
+                              "rng": self.rng}
+        # Exact types: a subclass may compute a different logit than the numpy mirror.
+        if type(self.disc) is AIRLDiscriminator:
+            losses = _npmlp.train_discriminator_airl(self.disc.reward_net, self.disc.shaping_net,
+                                                     self.disc.gamma, self.opt, pol_np, draw_expert, **kw)
+        elif type(self.disc) is GAILDiscriminator:
+            losses = _npmlp.train_discriminator_gail(self.disc.net, self.opt, pol_np, draw_expert, **kw)
+        else:  # another discriminator: autograd handles whatever it computes
+            return self._train_discriminator_torch(ro, pol)
+        return float(losses.mean()) if losses.size else float("nan")
+
+    def _train_discriminator_torch(self, ro: Any, pol: tuple[torch.Tensor, ...]) -> float:
+        """``disc_epochs`` epochs of torch autograd + Adam steps; returns the mean loss."""
+        n = len(ro)
         bs = self.cfg.batch_size
         losses = []
         bce = nn.functional.binary_cross_entropy_with_logits
@@ -164,13 +208,7 @@ class AdversarialTrainer:
                 loss.backward()
                 self.opt.step()
                 losses.append(loss.detach())
-        with torch.no_grad():
-            e = self.expert.sample(min(n, 4096), self.rng)
-            acc_e = float((self.disc.logit(*self._batch(e["obs"], e["act"], e["next_obs"],
-                                                        e["terminal"])) > 0).float().mean())
-            acc_p = float((self.disc.logit(*pol) < 0).float().mean())
-        return {"disc_loss": float(torch.stack(losses).mean()) if losses else float("nan"),
-                "disc_accuracy_expert": acc_e, "disc_accuracy_policy": acc_p}
+        return float(torch.stack(losses).mean()) if losses else float("nan")
 
     @torch.no_grad()
     def policy_reward(self, obs: np.ndarray, act: np.ndarray, next_obs: np.ndarray,

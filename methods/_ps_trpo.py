@@ -87,8 +87,16 @@ from torch import nn
 from torch.distributions import Beta, kl_divergence
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
-from methods._nets import (UNIT_EPS, BetaActor, BetaPolicy, Critic, adam, beta_action_entropy,
-                          beta_action_log_prob)
+from methods import _npmlp
+from methods._nets import (
+    UNIT_EPS,
+    BetaActor,
+    BetaPolicy,
+    Critic,
+    adam,
+    beta_action_entropy,
+    beta_action_log_prob,
+)
 
 #: ``reward_fn(obs, act, next_obs, terminated) -> reward``: batch of the whole rollout,
 #: shapes ``[T, obs_dim]``, ``[T]``, ``[T, obs_dim]``, ``[T]`` (bool) -> ``[T]``.
@@ -768,17 +776,25 @@ class PSTRPO:
         ret = torch.as_tensor(ret_np, dtype=torch.float32)
         n = len(ro)
         losses: list[float] = []
-        for _ in range(cfg.critic_epochs):
-            perm = torch.from_numpy(self.rng.permutation(n))
-            epoch_losses = []
-            for s in range(0, n, cfg.batch_size):
-                idx = perm[s : s + cfg.batch_size]
-                loss = nn.functional.mse_loss(self.critic(z[idx]), ret[idx])
-                self.critic_opt.zero_grad()
-                loss.backward()
-                self.critic_opt.step()
-                epoch_losses.append(loss.detach())  # no float() per step: one sync per epoch
-            losses = [float(x) for x in torch.stack(epoch_losses)] if epoch_losses else []
+        if _npmlp.ENABLED:
+            # Same loop in numpy (same permutations, same Adam): at batch 64 a torch step is
+            # almost all per-call overhead. Weights and Adam state round-trip through torch.
+            all_losses = _npmlp.train_regression(self.critic.net, self.critic_opt, z.numpy(), ret.numpy(),
+                                                 epochs=cfg.critic_epochs, batch_size=cfg.batch_size,
+                                                 rng=self.rng)
+            losses = [float(x) for x in all_losses[-1]] if len(all_losses) else []
+        else:
+            for _ in range(cfg.critic_epochs):
+                perm = torch.from_numpy(self.rng.permutation(n))
+                epoch_losses = []
+                for s in range(0, n, cfg.batch_size):
+                    idx = perm[s : s + cfg.batch_size]
+                    loss = nn.functional.mse_loss(self.critic(z[idx]), ret[idx])
+                    self.critic_opt.zero_grad()
+                    loss.backward()
+                    self.critic_opt.step()
+                    epoch_losses.append(loss.detach())  # no float() per step: one sync per epoch
+                losses = [float(x) for x in torch.stack(epoch_losses)] if epoch_losses else []
         var_ret = float(np.var(ret_np))
         explained = float(1.0 - np.var(ret_np - values) / var_ret) if var_ret > 0 else float("nan")
         return {
