@@ -264,7 +264,7 @@ class AdversarialTrainer:
     def state_reward(self, obs: np.ndarray, act: np.ndarray | None = None) -> np.ndarray:
         """The learned reward of states: AIRL's ``r_theta(s)``; for GAIL the surrogate
         ``logit D(s, a)`` at ``a`` (default: the policy's mean action)."""
-        z = self.std(torch.as_tensor(np.asarray(obs, dtype=np.float32)))
+        z = self.std(torch.tensor(np.asarray(obs, dtype=np.float32)))  # a copy: demos are read-only
         if isinstance(self.disc, AIRLDiscriminator):
             return self.disc.reward(z).numpy()
         if act is None:
