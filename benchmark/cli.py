@@ -452,9 +452,9 @@ def main(argv: list[str] | None = None) -> int:
         os.environ["LEARNSIM_NGSIM_CSV"] = str(Path(args.ngsim_csv).resolve())
     from benchmark.backends import BackendError
     from benchmark.datasets import DatasetError
+    from benchmark.ngsim import NgsimDataMissing
     from benchmark.plugins import PluginError
     from benchmark.sumo import SumoUnavailableError
-    from benchmark.ngsim import NgsimDataMissing
     from benchmark.tasks import TaskConfigError
 
     try:

@@ -38,7 +38,7 @@ def summarise(results: Path, registry, profile: str = "ci") -> pd.DataFrame:
         keep += [(t.id, m) for m in names]
     if rows.empty:
         return pd.DataFrame(columns=["task_id", "method", "metric", "mean", "n"])
-    rows = rows[[(a, b) in set(keep) for a, b in zip(rows["task_id"], rows["metric"])]]
+    rows = rows[[(a, b) in set(keep) for a, b in zip(rows["task_id"], rows["metric"], strict=True)]]
     out = (rows.groupby(["task_id", "method", "metric"], as_index=False)["value"]
            .agg(mean="mean", n="count"))
     return out.sort_values(["task_id", "method", "metric"]).reset_index(drop=True)
@@ -61,6 +61,9 @@ def compare(current: pd.DataFrame, reference: pd.DataFrame, *, rtol: float = 0.0
         r, c = float(ref[key].mean), float(cur[key].mean)
         tol = rtol * abs(r) + atol
         if abs(c - r) <= tol or (pd.isna(r) and pd.isna(c)):
+            continue
+        if pd.isna(c):  # a metric that stopped being a number is never an improvement
+            bad.append(f"{where}: NaN vs reference {r:.6g}")
             continue
         direction = get_metric(key[2]).direction
         worse = (c > r + tol) if direction == "min" else (c < r - tol) if direction == "max" else False
@@ -101,6 +104,13 @@ def main(argv: list[str] | None = None) -> int:
     current = summarise(Path(args.results), registry)
     ref_path = Path(args.reference)
     if args.update:
+        if len(failed):
+            # A reference written from a partial run would hide the failed cells for good.
+            for r in failed.itertuples():
+                print(f"  failed: run {r.run_id} {r.status}: {r.error}", file=sys.stderr)
+            print(f"error: {len(failed)} run(s) did not finish; the reference is not updated "
+                  f"(fix or rerun them, then --update again)", file=sys.stderr)
+            return 1
         ref_path.parent.mkdir(parents=True, exist_ok=True)
         current.to_csv(ref_path, index=False, float_format="%.10g")
         print(f"wrote {len(current)} reference values to {ref_path}")

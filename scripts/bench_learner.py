@@ -20,7 +20,6 @@ import json
 import sys
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import torch
@@ -31,8 +30,7 @@ from benchmark.evaluate import demonstrations_for, task_route_file  # noqa: E402
 from benchmark.plugins import FitContext  # noqa: E402
 from benchmark.scenario import build  # noqa: E402
 from benchmark.tasks import load_tasks  # noqa: E402
-from methods._adversarial import (AdversarialConfig, AdversarialTrainer,  # noqa: E402
-                                  AIRLDiscriminator)
+from methods._adversarial import AdversarialConfig, AdversarialTrainer, AIRLDiscriminator  # noqa: E402
 from methods._learned import ExpertTransitions  # noqa: E402
 from methods._ps_trpo import PSTRPO, PSTRPOConfig  # noqa: E402
 from methods.ma_gail import AdversarialParams  # noqa: E402

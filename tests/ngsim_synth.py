@@ -316,7 +316,7 @@ def write_synthetic_ngsim(
          "period": periods.index(int(r["_period"])),
          "line_kept": line_of[id(r)], "line_dropped": line_of[id(c)],
          "kept_local_x_ft": float(r["Local_X"])}
-        for r, c in zip(conflict_src, conflict_copies)
+        for r, c in zip(conflict_src, conflict_copies, strict=True)
     ]  # fmt: skip
     valid = [r for r in all_true if r is not missing_core_row]
     first_frame = [
@@ -388,7 +388,7 @@ def write_synthetic_ngsim(
         "missing_values": missing_values,
         "locations_seen": locations_seen,
         "period_first_frame": first_frame,
-        "period_start_ms": [pm + FRAME_MS * f for pm, f in zip(periods, first_frame)],
+        "period_start_ms": [pm + FRAME_MS * f for pm, f in zip(periods, first_frame, strict=True)],
         "conflicts": conflicts,
         "bad_other_location": (
             {"line": line_of[id(bad_other)], "column": "v_Vel", "location": "us-101"}

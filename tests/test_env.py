@@ -213,7 +213,7 @@ def test_parallel_reset_replays_and_one_env_at_a_time(tiny_scenario: Scenario) -
         first = run(env, None)
         again = run(env, None)  # no seed: replays the same episode
         assert len(first) == len(again)
-        for a, b in zip(first, again):
+        for a, b in zip(first, again, strict=True):
             assert a.keys() == b.keys()
             for k in a:
                 np.testing.assert_array_equal(a[k], b[k])
@@ -274,7 +274,7 @@ def test_same_seed_is_bit_identical_in_process(hz1_scenario: Scenario, controlle
             runs.append(_episode(sim, _random_policy if controlled else None, action_seed=7))
     (seq_a, log_a), (seq_b, log_b) = runs
     assert len(seq_a) == len(seq_b)
-    for a, b in zip(seq_a, seq_b):
+    for a, b in zip(seq_a, seq_b, strict=True):
         assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
     assert log_a.keys() == log_b.keys()
     for name in log_a:
@@ -459,7 +459,7 @@ def _odometer_vs_sumo(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.nd
         log = sim.log.arrays()
     first: dict[int, float] = {}
     ours: dict[tuple[float, int], float] = {}
-    for t, v, p in zip(log["t"].tolist(), log["vehicle"].tolist(), log["position"].tolist()):
+    for t, v, p in zip(log["t"].tolist(), log["vehicle"].tolist(), log["position"].tolist(), strict=True):
         first.setdefault(v, p)
         ours[(t, v)] = p
     keys = sorted(sumo_dist)

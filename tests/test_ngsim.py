@@ -249,7 +249,7 @@ def test_e_unsorted_rows_are_sorted(tmp_path: Path) -> None:
 
 def test_f_missing_leader_and_categorical_values(tmp_path: Path) -> None:
     rows = _vehicle_rows(1, [1, 2, 3, 4, 5])
-    for row, prec, foll in zip(rows, ["", "-1", "0", "12", ""], ["-1", "", "0", "0", "13"]):
+    for row, prec, foll in zip(rows, ["", "-1", "0", "12", ""], ["-1", "", "0", "0", "13"], strict=True):
         row["Preceding"], row["Following"] = prec, foll
     rows[3]["Int_ID"] = ""
     tracks, report = read_ngsim(write_rows(tmp_path / "m.csv", rows))
@@ -293,7 +293,7 @@ def test_chunksize_does_not_change_result(quirky, quirky_read, chunksize: int) -
     tracks, report = read_ngsim(path, chunksize=chunksize)
     assert report == ref_report
     assert len(tracks) == len(ref_tracks)
-    for a, b in zip(tracks, ref_tracks):
+    for a, b in zip(tracks, ref_tracks, strict=True):
         assert a == b, a.track_id
 
 
@@ -321,7 +321,7 @@ def test_compressed_file(quirky, quirky_read, tmp_path: Path) -> None:
 
 def test_column_names_case_insensitive_and_location_case(tmp_path: Path) -> None:
     header = [h.upper() if i % 2 else h.lower() for i, h in enumerate(NGSIM_HEADER)]
-    rows = [{h2: r[h] for h, h2 in zip(NGSIM_HEADER, header)}
+    rows = [{h2: r[h] for h, h2 in zip(NGSIM_HEADER, header, strict=True)}
             for r in _vehicle_rows(1, [1, 2, 3], Location=" LankerShim ")]  # fmt: skip
     tracks, report = read_ngsim(write_rows(tmp_path / "h.csv", rows, header), location="LANKERSHIM")
     assert len(tracks) == 1 and report.location == "lankershim"

@@ -206,6 +206,7 @@ def test_gae_runs_per_agent_and_handles_terminal_and_cut() -> None:
     adv, ret = compute_gae(r, v, vn, term, nxt, step, gamma=g, gae_lambda=lam)
     a_idx, b_idx, c_idx = [0, 2, 5], [3, 4], [1]
     for idx, is_term in ((a_idx, True), (b_idx, False), (c_idx, False)):
+        assert bool(np.asarray(term)[idx].any()) == is_term, idx  # the agent's episode ends
         ref = _gae_reference(r[idx], v[idx], vn[idx], term[idx], g, lam)
         assert np.allclose(adv[idx], ref), idx
     assert np.allclose(ret, adv + v)
@@ -272,7 +273,7 @@ def test_gym_adapter_maps_truncation_to_done() -> None:
     assert (env.obs_dim, env.action_low, env.action_high) == (3, -2.0, 2.0)
     ids, obs = env.reset(seed=0)
     assert ids == ["ep0"] and obs.shape == (1, 3)
-    for t in range(3):
+    for _ in range(3):
         sb = env.step(np.array([0.5]))
         assert sb.prev_ids == ["ep0"] and not sb.terminated[0]
     assert sb.done and sb.ids == [] and sb.obs.shape == (0, 3)
@@ -303,7 +304,7 @@ def test_trpo_step_is_the_exact_natural_gradient_step() -> None:
 
     def unflat(theta: torch.Tensor) -> dict[str, torch.Tensor]:
         out, i = {}, 0
-        for n, sh in zip(names, shapes):
+        for n, sh in zip(names, shapes, strict=True):
             k = int(np.prod(sh))
             out[n] = theta[i : i + k].view(sh)
             i += k
@@ -349,12 +350,12 @@ def test_same_seed_gives_identical_parameters() -> None:
     _ = torch.randn(100)
     b, ib = _train(3, 300)
     c, _ = _train(4, 300)
-    for (ka, pa), (_, pb) in zip(a.state_dict()["policy"].items(), b.state_dict()["policy"].items()):
+    for (ka, pa), (_, pb) in zip(a.state_dict()["policy"].items(), b.state_dict()["policy"].items(), strict=True):
         assert torch.equal(pa, pb), ka
-    for pa, pb in zip(a.critic.parameters(), b.critic.parameters()):
+    for pa, pb in zip(a.critic.parameters(), b.critic.parameters(), strict=True):
         assert torch.equal(pa, pb)
     assert [i["kl"] for i in ia] == [i["kl"] for i in ib]
-    assert any(not torch.equal(pa, pc) for pa, pc in zip(a.policy.parameters(), c.policy.parameters()))
+    assert any(not torch.equal(pa, pc) for pa, pc in zip(a.policy.parameters(), c.policy.parameters(), strict=True))
 
 
 def test_reward_fn_replaces_env_reward_in_learn() -> None:

@@ -287,7 +287,7 @@ def test_aggregate_columns_types_and_order() -> None:
         ("t1", "A", "rmse_position"): [1.0, 2.0],
     }))
     assert list(agg.columns) == list(AGG_COLUMNS)
-    assert list(zip(agg.task_id, agg.method, agg.metric)) == [
+    assert list(zip(agg.task_id, agg.method, agg.metric, strict=True)) == [
         ("t1", "A", "rmse_position"), ("t1", "A", "rmse_speed"), ("t1", "B", "rmse_speed"),
         ("t2", "B", "rmse_speed"),
     ]
@@ -924,7 +924,7 @@ def test_aggregate_keeps_row_labels_of_one_run_apart() -> None:
          "metric": "mean_reward", "value": -0.3},
     ])
     agg = aggregate(rows)
-    got = dict(zip(agg["method"], agg["mean"]))
+    got = dict(zip(agg["method"], agg["mean"], strict=True))
     assert got == {"PS-AIRL": -0.1, "PS-AIRL (D)": -0.3}
     with pytest.raises(ValueError, match="duplicate"):
         aggregate(pd.concat([rows, rows.iloc[:1]]))

@@ -27,9 +27,9 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import browser as chrome  # tests/browser.py: installs and drives headless Chromium
 import pytest
 
-import browser as chrome  # tests/browser.py: installs and drives headless Chromium
 from benchmark.plugins import discover
 from benchmark.runner import REPO_ROOT, plan, sweep
 from benchmark.tasks import load_tasks
@@ -165,7 +165,7 @@ def _sort_twice(driver: Any, table: str, header: str) -> None:
     for descending in (False, True):
         _header(driver, table, header).click()
         state = "descending" if descending else "ascending"
-        chrome.wait_for(lambda: _header(driver, table, header).get_attribute("aria-sort") == state,
+        chrome.wait_for(lambda state=state: _header(driver, table, header).get_attribute("aria-sort") == state,
                  f"{header} sorted {state}")
         _assert_sorted(_column(driver, table, header), descending, f"{table} by {header}")
 

@@ -55,7 +55,6 @@ from benchmark.report.common import (
     is_reference,
     latex_escape,
     order_methods,
-    slugify,
     stat_index,
     task_available,
     task_sort_key,
