@@ -289,13 +289,16 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
     from methods._ps_trpo import PSTRPOConfig
 
     p = method.params
+    if p.exit_value not in ("bootstrap", "zero"):
+        raise ValueError(f"exit_value must be 'bootstrap' or 'zero', got {p.exit_value!r}")
     demos = ctx.demos
     obs_dim = demos.obs.shape[1]
     high = float(demos.meta.get("v_max", 11.11))
     cfg = PSTRPOConfig(gamma=p.gamma, gae_lambda=p.gae_lambda, max_kl=p.max_kl,
                        update_period=p.update_period, critic_lr=p.lr,
                        critic_epochs=p.generator_epochs, batch_size=p.batch_size,
-                       hidden=tuple(p.hidden), seed=ctx.seed % (2**31))
+                       hidden=tuple(p.hidden), seed=ctx.seed % (2**31),
+                       terminal_value=p.exit_value)
     algo = PSTRPO(obs_dim, 0.0, high, cfg)
     if p.bc_epochs > 0:
         fit_bc(algo.policy, demos.obs, demos.action, epochs=p.bc_epochs, batch_size=p.batch_size,

@@ -53,6 +53,14 @@ class AdversarialParams:
     switches it off)."""
     train_steps: int = 0
     """Simulation steps of adversarial training; 0 spends the profile's whole sim_steps budget."""
+    exit_value: str = "bootstrap"
+    """Value after a vehicle leaves the network, for the generator's advantages: "bootstrap"
+    (V of its last state, as if it kept driving) or "zero" (a true terminal). Bootstrap is the
+    default because the surrogate reward is learned: with "zero" a discriminator that wins
+    makes the per-step reward negative, so leaving the network early pays and the policy
+    learns to race through the network (measured on hz3 at the paper profile, PS-AIRL: mean
+    travel time 60 s against the expert's 169 s, 616 red-light violations, RMSE 198 m; the
+    termination bias of Kostrikov et al. 2019). See methods/_ps_trpo.py."""
     eval_mode: str = "mode"
     """How the policy acts in evaluation: "mode" (most likely action), "mean" or "sample"."""
 
@@ -63,8 +71,8 @@ class MAGAIL(Method):
                    "discriminator D(s, a).")
     cite = ZHENG_2020
     protocols = ("trajectory", "reward-recovery", "dynamics-transfer")
-    notes = ("Surrogate reward log D - log(1 - D) (no fixed sign, so exit timing does not leak "
-             "reward); BC warm start of the generator.")
+    notes = ("Surrogate reward log D - log(1 - D); a vehicle's exit is bootstrapped "
+             "(exit_value) so that exit timing does not pay; BC warm start of the generator.")
 
     Params = AdversarialParams
     smoke = {"bc_epochs": 1, "update_period": 10, "disc_epochs": 1, "generator_epochs": 1}

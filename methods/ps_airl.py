@@ -33,8 +33,9 @@ class PSAIRL(Method):
                    "with a state-only reward r(s) and a shaping term h(s).")
     cite = ZHENG_2021
     protocols = ("trajectory", "reward-recovery", "dynamics-transfer")
-    notes = ("h(s') = 0 at an exit (absorbing state of value 0); BC warm start of the "
-             "generator; evaluation by the Beta mode.")
+    notes = ("h(s') = 0 at an exit (absorbing state of value 0); the generator's value is "
+             "bootstrapped at exits (exit_value) so exit timing does not pay; BC warm start of "
+             "the generator; evaluation by the Beta mode.")
 
     Params = AdversarialParams
     smoke = {"bc_epochs": 1, "update_period": 10, "disc_epochs": 1, "generator_epochs": 1}
