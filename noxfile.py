@@ -6,7 +6,7 @@
     nox -s tables                 re-render reports/ from stored results (no training)
     nox -s tests                  the test suite (what CI runs)
     nox -s regression             run the ci profile and compare with committed references
-    nox -s perf                   speed benchmarks (environment step vs SUMO's own step)
+    nox -s perf                   speed benchmarks (env step vs SUMO's; PS-AIRL vs the env)
     nox -s lint                   ruff
 
 Sessions share one virtualenv per session name and reuse it, so a second call installs
@@ -66,9 +66,11 @@ def regression(session: nox.Session) -> None:
 
 @nox.session
 def perf(session: nox.Session) -> None:
-    """Speed benchmarks: controlled vs uncontrolled SUMO step on gd (prints the ratio)."""
+    """Speed benchmarks, each a ratio against a baseline measured in the same run: the
+    controlled env step vs SUMO's own step on gd, then PS-AIRL training vs the env floor."""
     _install(session)
     session.run("python", "scripts/bench_env_step.py", *session.posargs)
+    session.run("python", "scripts/bench_learner.py")
 
 
 @nox.session
