@@ -57,10 +57,11 @@ class AdversarialParams:
     """Value after a vehicle leaves the network, for the generator's advantages: "bootstrap"
     (V of its last state, as if it kept driving) or "zero" (a true terminal). Bootstrap is the
     default because the surrogate reward is learned: with "zero" a discriminator that wins
-    makes the per-step reward negative, so leaving the network early pays and the policy
-    learns to race through the network (measured on hz3 at the paper profile, PS-AIRL: mean
-    travel time 60 s against the expert's 169 s, 616 red-light violations, RMSE 198 m; the
-    termination bias of Kostrikov et al. 2019). See methods/_ps_trpo.py."""
+    makes the per-step reward negative, so leaving the network early pays (the termination
+    bias of Kostrikov et al. 2019; see methods/_ps_trpo.py). Measured on hz3 at the paper
+    profile, PS-AIRL seed 0: "zero" 198 m RMSE, 616 red-light violations, mean travel time
+    60 s (expert 118 s); "bootstrap" 190 m, 595, 64 s. So this bias is not what makes the
+    generator race; see NOTES.md for the cause found."""
     eval_mode: str = "mode"
     """How the policy acts in evaluation: "mode" (most likely action), "mean" or "sample"."""
 
