@@ -454,7 +454,16 @@ def test_manifest_has_the_required_fields(clean_sweep: Any) -> None:
     # Plugin file and code versions.
     src = Path(man["plugin"]["source"])
     assert src == REPO / "methods" / "expert.py"
-    assert man["plugin"]["sha256"] == hashlib.sha256(src.read_bytes()).hexdigest()
+    # The plugin's code hash: its file and the methods modules it imports (Expert uses
+    # _learned.py and _nets.py for the reward-optimal expert), in the order they are hashed.
+    from benchmark.plugins import plugin_dependencies
+
+    deps = plugin_dependencies(src)
+    assert [d.name for d in deps] == ["expert.py", "_learned.py", "_nets.py"]
+    h = hashlib.sha256()
+    for d in deps:
+        h.update(d.name.encode() + b"\0" + hashlib.sha256(d.read_bytes()).digest())
+    assert man["plugin"]["sha256"] == h.hexdigest()
     assert isinstance(man["git_commit"], str) and man["git_commit"]
     versions = man["versions"]
     for pkg in ("python", "learnsim-bench", "numpy", "pandas", "eclipse-sumo", "libsumo"):
