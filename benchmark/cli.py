@@ -214,7 +214,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     results = Path(args.results or DEFAULT_RESULTS)
     runs, skipped = plan(reg, plugins, profile=args.profile, tasks=args.tasks,
                          methods=args.methods, results=results, n_workers=workers,
-                         extra_plugins=args.plugin, max_reps=max_reps or None)
+                         extra_plugins=args.plugin, max_reps=max_reps)
     if args.dry_run:
         for pr in runs:
             print(f"{pr.state:7s} {pr.spec.run_id}   seeds={pr.spec.seeds}")

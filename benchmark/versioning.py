@@ -33,15 +33,20 @@ def eval_code(protocol: str) -> tuple[str, ...]:
     return TRAJECTORY_CODE if protocol == "trajectory" else EVAL_CODE
 
 
-@functools.cache
-def code_hash(files: tuple[str, ...]) -> str:
-    """sha256 prefix over the given files of the ``benchmark`` package (missing files count)."""
+def _hash_files(root: Path, files: tuple[str, ...]) -> str:
+    """sha256 prefix over ``files`` below ``root``, names included (missing files count)."""
     h = hashlib.sha256()
     for rel in files:
-        p = _PKG / rel
+        p = root / rel
         h.update(rel.encode())
         h.update(p.read_bytes() if p.is_file() else b"<missing>")
     return h.hexdigest()[:12]
+
+
+@functools.cache
+def code_hash(files: tuple[str, ...]) -> str:
+    """sha256 prefix over the given files of the ``benchmark`` package (missing files count)."""
+    return _hash_files(_PKG, files)
 
 
 #: The shared learner modules the harness itself trains with (the reward-optimal expert:
@@ -52,9 +57,4 @@ EXPERT_TRAINER_CODE = ("_learned.py", "_nets.py", "_ps_trpo.py")
 @functools.cache
 def methods_code_hash(files: tuple[str, ...] = EXPERT_TRAINER_CODE) -> str:
     """sha256 prefix over files of the ``methods`` folder, as :func:`code_hash`."""
-    h = hashlib.sha256()
-    for rel in files:
-        p = _METHODS / rel
-        h.update(rel.encode())
-        h.update(p.read_bytes() if p.is_file() else b"<missing>")
-    return h.hexdigest()[:12]
+    return _hash_files(_METHODS, files)

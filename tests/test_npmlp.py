@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -95,20 +96,30 @@ def test_gail_bce_gradient_matches_autograd() -> None:
     rng = np.random.default_rng(1)
     pol, ex = _disc_batch(rng, 50), _disc_batch(rng, 50)
     flat = FlatParams(list(disc.parameters()))
-    model = NpGAIL(disc.net, flat)
-    model.prepare(pol, ex)
     rows = np.concatenate([np.arange(50), np.arange(50) + 50])
+    _assert_disc_step_matches_torch(disc, NpGAIL(disc.net, flat), flat, pol, ex, rows)
+
+
+def _assert_disc_step_matches_torch(disc: nn.Module, model: Any, flat: FlatParams, pol: Any,
+                                    ex: Any, rows: np.ndarray) -> list[torch.Tensor]:
+    """One discriminator minibatch (``rows`` of the policy-then-expert rows, half each) in
+    numpy and in torch autograd: same logits, same BCE-pair loss, same gradients. Returns the
+    joint torch tensors."""
+    b = len(rows) // 2
+    model.prepare(pol, ex)
     logit = model.logit(rows)
-    loss, dlogit = bce_pair_and_grad(logit, 50)
+    loss, dlogit = bce_pair_and_grad(logit, b)
     model.backward(dlogit)
 
-    out = disc.logit(*(torch.from_numpy(np.concatenate([p, e])) for p, e in zip(pol, ex, strict=True)))
+    joint = [torch.from_numpy(np.concatenate([p, e])) for p, e in zip(pol, ex, strict=True)]
+    out = disc.logit(*(x[torch.from_numpy(rows)] for x in joint))
     np.testing.assert_allclose(logit, out.detach().numpy(), atol=1e-5)
     bce = nn.functional.binary_cross_entropy_with_logits
-    tl = bce(out[50:], torch.ones(50)) + bce(out[:50], torch.zeros(50))
+    tl = bce(out[b:], torch.ones(b)) + bce(out[:b], torch.zeros(b))
     tl.backward()
     assert loss == pytest.approx(float(tl.detach()), rel=1e-5)
     _assert_grads_close(list(disc.parameters()), flat)
+    return joint
 
 
 def test_airl_logit_gradient_matches_autograd() -> None:
@@ -120,22 +131,10 @@ def test_airl_logit_gradient_matches_autograd() -> None:
     assert 0 < pol[3].sum() < 64  # both terminal and non-terminal rows
     flat = FlatParams(list(disc.parameters()))
     model = NpAIRL(disc.reward_net, disc.shaping_net, disc.gamma, flat)
-    model.prepare(pol, ex)
     # A shuffled subset, as a minibatch is.
     idx = rng.permutation(64)[:40]
     rows = np.concatenate([idx, idx + 64])
-    logit = model.logit(rows)
-    loss, dlogit = bce_pair_and_grad(logit, 40)
-    model.backward(dlogit)
-
-    joint = [torch.from_numpy(np.concatenate([p, e])) for p, e in zip(pol, ex, strict=True)]
-    out = disc.logit(*(x[torch.from_numpy(rows)] for x in joint))
-    np.testing.assert_allclose(logit, out.detach().numpy(), atol=1e-5)
-    bce = nn.functional.binary_cross_entropy_with_logits
-    tl = bce(out[40:], torch.ones(40)) + bce(out[:40], torch.zeros(40))
-    tl.backward()
-    assert loss == pytest.approx(float(tl.detach()), rel=1e-5)
-    _assert_grads_close(list(disc.parameters()), flat)
+    joint = _assert_disc_step_matches_torch(disc, model, flat, pol, ex, rows)
     # The terminal mask matters: a terminal row's logit ignores h(z').
     t_rows = rows[joint[3].numpy()[rows] == 1.0]
     assert len(t_rows) > 0
