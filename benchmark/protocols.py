@@ -40,12 +40,22 @@ from benchmark.reward import HandcraftedReward, handcrafted_reward, mean_reward
 EXPERT_EPISODES = 20
 #: Behavioural-cloning epochs of the expert's warm start.
 EXPERT_BC_EPOCHS = 10
+#: The expert policy's action parameterisation (``methods/_action.py``).
+EXPERT_ACTION = "speed"
 
 
-def _trpo(obs_dim: int, high: float, seed: int) -> Any:
+def _trpo(sim: Any, dynamics: Any, step_length: float, seed: int, action: str) -> Any:
+    """PS-TRPO for ``sim`` whose policy's actions are ``action`` under ``dynamics``."""
+    from methods._action import make_window
     from methods._ps_trpo import PSTRPO, PSTRPOConfig
 
-    return PSTRPO(obs_dim, 0.0, high, PSTRPOConfig(seed=seed % (2**31)))
+    cfg = PSTRPOConfig(seed=seed % (2**31))
+    if action == "speed":
+        return PSTRPO(sim.obs_dim, 0.0, sim.action_high, cfg)
+    window = make_window(sim.obs_dim, dynamics, step_length, sim.action_high)
+    algo = PSTRPO(sim.obs_dim, window.low, window.high, cfg)
+    algo.policy.speed_window = window
+    return algo
 
 
 def train_reward_policy(scenario: Any, task: Any, horizon: float, dynamics: Any, *, steps: int,
@@ -56,9 +66,12 @@ def train_reward_policy(scenario: Any, task: Any, horizon: float, dynamics: Any,
     """PS-TRPO on the true reward (``learned_reward`` None) or on a method's learned reward.
 
     The learned reward is a function of the state reached (as the true one), so both are used
-    through the same ``reward_fn`` slot of the environment.
+    through the same ``reward_fn`` slot of the environment. The new policy keeps the action
+    parameterisation of ``init_policy`` (:data:`EXPERT_ACTION` if none), with the window of
+    ``dynamics`` if it uses window actions.
     """
     from benchmark.env.core import TrafficSim
+    from methods._learned import policy_env
 
     sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
                      accel=dynamics.accel, decel=dynamics.decel, controlled=True, record=False)
@@ -70,11 +83,13 @@ def train_reward_policy(scenario: Any, task: Any, horizon: float, dynamics: Any,
             # A learned reward is a function of the state alone: it is not told about crossings.
             return np.asarray(learned_reward(next_obs), dtype=np.float32).reshape(-1)
         sim.reward_fn = env_reward
-    algo = _trpo(sim.obs_dim, sim.action_high, seed)
+    action = ("window" if init_policy is not None and init_policy.speed_window is not None
+              else EXPERT_ACTION)
+    algo = _trpo(sim, dynamics, task.step_length, seed, action)
     if init_policy is not None:
         algo.policy.load_state_dict(init_policy.state_dict())
     try:
-        algo.learn(sim, steps,
+        algo.learn(policy_env(algo.policy, sim), steps,
                    callback=(lambda info: log({"phase": "retrain", **info})) if log else None)
     finally:
         sim.close()
@@ -177,19 +192,19 @@ def learned_expert(task: Any, horizon: float, seed: int, *, scenario: Any,
     from benchmark.plugins import SumoModel
     from benchmark.scenario import CACHE_ROOT
     from benchmark.versioning import EVAL_CODE, code_hash, methods_code_hash
-    from methods._learned import BetaSpeedPolicy, fit_bc
-    from methods._nets import BetaPolicy
+    from methods._learned import BetaSpeedPolicy, fit_bc, new_speed_policy, policy_actions
 
     # Keyed on the harness code and on the shared learner code it trains with.
     key = (f"{task.dataset}-{scenario.key}-h{horizon:g}-s{seed}-e{EXPERT_EPISODES}"
-           f"-a{task.dynamics.accel:g}-d{task.dynamics.decel:g}-c{code_hash(EVAL_CODE)}"
-           f"-m{methods_code_hash()}")
+           f"-a{task.dynamics.accel:g}-d{task.dynamics.decel:g}-{EXPERT_ACTION}"
+           f"-c{code_hash(EVAL_CODE)}-m{methods_code_hash()}")
     folder = (cache or CACHE_ROOT / "experts") / key
     info_path = folder / "expert.json"
     if info_path.is_file():
         info = json.loads(info_path.read_text())
         state = torch.load(folder / "policy.pt")
-        pol = BetaPolicy(info["obs_dim"], 0.0, info["v_max"])
+        pol = new_speed_policy(info["obs_dim"], info["v_max"], action=info["action"],
+                               dynamics=task.dynamics, step_length=task.step_length)
         pol.load_state_dict(state)
         return pol, info
     t0 = time.perf_counter()
@@ -199,9 +214,10 @@ def learned_expert(task: Any, horizon: float, seed: int, *, scenario: Any,
     v_max = float(idm.meta["v_max"])
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        pol = BetaPolicy(idm.obs.shape[1], 0.0, v_max)
-    fit_bc(pol, idm.obs, idm.action, epochs=EXPERT_BC_EPOCHS, batch_size=64, lr=1e-3,
-           rng=np.random.default_rng(seed))
+        pol = new_speed_policy(idm.obs.shape[1], v_max, action=EXPERT_ACTION,
+                               dynamics=task.dynamics, step_length=task.step_length)
+    fit_bc(pol, idm.obs, policy_actions(pol, idm.obs, idm.action), epochs=EXPERT_BC_EPOCHS,
+           batch_size=64, lr=1e-3, rng=np.random.default_rng(seed))
     steps = EXPERT_EPISODES * int(round(horizon / task.step_length))
     algo = train_reward_policy(scenario, task, horizon, task.dynamics, steps=steps, seed=seed,
                                init_policy=pol)
@@ -215,6 +231,7 @@ def learned_expert(task: Any, horizon: float, seed: int, *, scenario: Any,
                             seed + 1, task.dynamics, scenario=scenario)
     info = {"obs_dim": int(idm.obs.shape[1]), "v_max": v_max, "horizon": horizon, "seed": seed,
             "episodes": EXPERT_EPISODES, "bc_epochs": EXPERT_BC_EPOCHS, "train_steps": steps,
+            "action": EXPERT_ACTION,
             "mean_reward": quality["mean_reward"], "sumo_idm_mean_reward": idm_q["mean_reward"],
             "better_than_sumo": bool(quality["mean_reward"] > idm_q["mean_reward"]),
             "collisions": quality["collisions"],

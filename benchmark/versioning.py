@@ -50,8 +50,9 @@ def code_hash(files: tuple[str, ...]) -> str:
 
 
 #: The shared learner modules the harness itself trains with (the reward-optimal expert:
-#: behavioural cloning warm start, then PS-TRPO on the hand-crafted reward).
-EXPERT_TRAINER_CODE = ("_learned.py", "_nets.py", "_ps_trpo.py")
+#: behavioural cloning warm start, then PS-TRPO on the hand-crafted reward), with every
+#: ``methods`` module they import (tests/test_versioning.py checks the list is closed).
+EXPERT_TRAINER_CODE = ("_action.py", "_learned.py", "_nets.py", "_npmlp.py", "_ps_trpo.py")
 
 
 @functools.cache

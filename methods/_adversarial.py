@@ -23,7 +23,10 @@ log-odds has no fixed sign. For the same reason the value after an exit is zero 
 AIRL's shaping term ``h_phi(s')`` is zero at an exit (an absorbing state of value 0).
 
 Inputs: observations are standardised with statistics of the demonstrations (frozen), actions
-scaled to [0, 1].
+scaled to [0, 1]. With window actions (``methods/_action.py``, the default) the discriminator and
+``log pi`` see the action clipped to the window, ``[0, 1]``: actions beyond it drive the same
+speed as the boundary, so they must look the same (else the raw value alone would give the
+policy away).
 """
 
 from __future__ import annotations
@@ -122,6 +125,8 @@ class AdversarialTrainer:
         self.rng = np.random.default_rng(seed)
         self.std = Standardizer(expert.obs)
         self.low, self.high = algo.policy.low, algo.policy.high
+        # Window actions beyond [0, 1] act as the boundary (see the module docstring).
+        self.clip = (0.0, 1.0) if algo.policy.speed_window is not None else None
         self.opt = adam(disc.parameters(), lr=config.lr)
         self.iteration = 0
 
@@ -131,10 +136,16 @@ class AdversarialTrainer:
                terminal: np.ndarray) -> tuple[torch.Tensor, ...]:
         z = self.std(torch.as_tensor(obs, dtype=torch.float32))
         zn = self.std(torch.as_tensor(next_obs, dtype=torch.float32))
-        a = torch.as_tensor((np.asarray(act, dtype=np.float32) - self.low) / (self.high - self.low))
+        act = self._effective(act)
+        a = torch.as_tensor((act - self.low) / (self.high - self.low))
         t = torch.as_tensor(np.asarray(terminal, dtype=np.float32))
         logp = torch.as_tensor(self.algo.log_prob(obs, act), dtype=torch.float32)
         return z, a, zn, t, logp
+
+    def _effective(self, act: np.ndarray) -> np.ndarray:
+        """The action as the environment applies it (window actions clipped to [0, 1])."""
+        act = np.asarray(act, dtype=np.float32)
+        return act if self.clip is None else np.clip(act, *self.clip).astype(np.float32)
 
     # -- the loop --------------------------------------------------------------------------------
 
@@ -269,7 +280,7 @@ class AdversarialTrainer:
             return self.disc.reward(z).numpy()
         if act is None:
             act = self.algo.act(obs, deterministic=True)
-        a = torch.as_tensor((np.asarray(act, dtype=np.float32) - self.low) / (self.high - self.low))
+        a = torch.as_tensor((self._effective(act) - self.low) / (self.high - self.low))
         return self.disc.logit(z, a, z, torch.zeros(len(z)), torch.zeros(len(z))).numpy()
 
 
@@ -285,12 +296,14 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
     then the adversarial loop for the run's simulator-step budget (``ctx.budget``; every step
     of the training simulation is charged to the run).
     """
-    from methods._learned import fit_bc
+    from methods._action import check_action
+    from methods._learned import fit_bc, policy_actions, policy_env
     from methods._ps_trpo import PSTRPOConfig
 
     p = method.params
     if p.exit_value not in ("bootstrap", "zero"):
         raise ValueError(f"exit_value must be 'bootstrap' or 'zero', got {p.exit_value!r}")
+    check_action(p.action)
     demos = ctx.demos
     obs_dim = demos.obs.shape[1]
     high = float(demos.meta.get("v_max", 11.11))
@@ -299,20 +312,28 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
                        critic_epochs=p.generator_epochs, batch_size=p.batch_size,
                        hidden=tuple(p.hidden), seed=ctx.seed % (2**31),
                        terminal_value=p.exit_value)
-    algo = PSTRPO(obs_dim, 0.0, high, cfg)
+    if p.action == "window":
+        from methods._action import make_window
+
+        window = make_window(obs_dim, ctx.task.dynamics, ctx.task.step_length, high)
+        algo = PSTRPO(obs_dim, window.low, window.high, cfg)
+        algo.policy.speed_window = window
+    else:
+        algo = PSTRPO(obs_dim, 0.0, high, cfg)
     if p.bc_epochs > 0:
-        fit_bc(algo.policy, demos.obs, demos.action, epochs=p.bc_epochs, batch_size=p.batch_size,
-               lr=p.lr, rng=np.random.default_rng(ctx.seed), log=ctx.log)
+        fit_bc(algo.policy, demos.obs, policy_actions(algo.policy, demos.obs, demos.action),
+               epochs=p.bc_epochs, batch_size=p.batch_size, lr=p.lr,
+               rng=np.random.default_rng(ctx.seed), log=ctx.log)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(ctx.seed)
         if kind == "airl":
             disc: Discriminator = AIRLDiscriminator(obs_dim, tuple(p.hidden), p.gamma)
         else:
             disc = GAILDiscriminator(obs_dim, tuple(p.hidden))
-    trainer = AdversarialTrainer(algo, disc, ExpertTransitions(demos),
+    trainer = AdversarialTrainer(algo, disc, ExpertTransitions(demos, algo.policy),
                                  AdversarialConfig(p.disc_epochs, p.batch_size, p.lr,
                                                    tuple(p.hidden), p.gamma), seed=ctx.seed)
-    env = ctx.make_env()
+    env = policy_env(algo.policy, ctx.make_env())
     try:
         steps = ctx.budget if p.train_steps <= 0 else min(p.train_steps, ctx.budget)
         trainer.learn(env, steps, log=ctx.log, progress=ctx.progress,
@@ -327,7 +348,9 @@ def save_adversarial(trainer: AdversarialTrainer, folder: Any) -> None:
     from pathlib import Path
 
     folder = Path(folder)
+    window = trainer.algo.policy.speed_window
     torch.save({"policy": trainer.algo.policy.state_dict(),
+                "speed_window": None if window is None else window.to_dict(),
                 "discriminator": trainer.disc.state_dict(),
                 "std_mean": trainer.std.mean, "std_std": trainer.std.std},
                folder / "model.pt")

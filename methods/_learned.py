@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from methods._action import WindowActionEnv, check_action, make_window
 from methods._nets import BetaPolicy, adam
 
 
@@ -32,7 +33,8 @@ class BetaSpeedPolicy:
         self.rng = np.random.default_rng(seed)
 
     def act(self, obs: np.ndarray, ids: list[str]) -> np.ndarray:
-        """Speeds for ``obs`` ``[N, D]``, inside ``[low, high]`` by construction of the Beta."""
+        """Speeds for ``obs`` ``[N, D]``: inside ``[low, high]`` by construction of the Beta, or
+        inside the feasible window if the policy has one (``policy.speed_window``)."""
         if len(obs) == 0:
             return np.zeros(0)
         p = self.policy
@@ -48,7 +50,9 @@ class BetaSpeedPolicy:
         else:
             with torch.no_grad():
                 a = p.act(np.asarray(obs), deterministic=self.mode == "mean", rng=self.rng)
-        return np.clip(np.asarray(a, dtype=np.float64), p.low, p.high)
+        a = np.clip(np.asarray(a, dtype=np.float64), p.low, p.high)
+        window = getattr(p, "speed_window", None)
+        return a if window is None else window.to_speed(np.asarray(obs), a)
 
 
 def fit_bc(policy: BetaPolicy, obs: np.ndarray, actions: np.ndarray, *, epochs: int,
@@ -87,17 +91,58 @@ def fit_bc(policy: BetaPolicy, obs: np.ndarray, actions: np.ndarray, *, epochs: 
     return history
 
 
+def new_speed_policy(obs_dim: int, v_max: float, *, action: str, dynamics: Any,
+                     step_length: float, hidden: tuple[int, ...] = (32, 32)) -> BetaPolicy:
+    """A fresh Beta policy for the action parameterisation ``action`` (``methods._action``).
+
+    Args:
+        obs_dim: Raw observation width.
+        v_max: Top speed (m/s) of the flow.
+        action: ``"window"`` or ``"speed"``.
+        dynamics: The training dynamics (``accel``, ``decel``), which set the window.
+        step_length: Simulation step (s).
+        hidden: Actor hidden widths.
+    """
+    check_action(action)
+    if action == "speed":
+        return BetaPolicy(obs_dim, 0.0, v_max, hidden)
+    window = make_window(obs_dim, dynamics, step_length, v_max)
+    pol = BetaPolicy(obs_dim, window.low, window.high, hidden)
+    pol.speed_window = window
+    return pol
+
+
+def policy_actions(policy: BetaPolicy, obs: np.ndarray, speeds: np.ndarray) -> np.ndarray:
+    """The policy-unit actions that drive next-step ``speeds`` from ``obs`` (the expert's
+    demonstrated speeds, for fitting and for the discriminator)."""
+    window = policy.speed_window
+    if window is None:
+        return np.asarray(speeds, dtype=np.float32)
+    return window.from_speed(obs, speeds)
+
+
+def policy_env(policy: BetaPolicy, env: Any) -> Any:
+    """``env`` as the policy acts on it: wrapped to take window actions if the policy has a
+    window, else unchanged."""
+    window = policy.speed_window
+    return env if window is None else WindowActionEnv(env, window)
+
+
 class ExpertTransitions:
     """The demonstrations as (s, a, s', exit) transitions, sampled in minibatches.
 
-    Rows truncated by the horizon are left out: their next state is unknown.
+    Rows truncated by the horizon are left out: their next state is unknown. ``policy``, if
+    given, converts the demonstrated speeds into its action units (:func:`policy_actions`).
     """
 
-    def __init__(self, demos: Any) -> None:
+    def __init__(self, demos: Any, policy: BetaPolicy | None = None) -> None:
         tr = demos.transitions()
         keep = ~tr["truncated"]
         self.obs = np.ascontiguousarray(tr["obs"][keep], dtype=np.float32)
-        self.act = np.ascontiguousarray(tr["action"][keep], dtype=np.float32)
+        act = tr["action"][keep]
+        if policy is not None:
+            act = policy_actions(policy, self.obs, act)
+        self.act = np.ascontiguousarray(act, dtype=np.float32)
         self.next_obs = np.ascontiguousarray(tr["next_obs"][keep], dtype=np.float32)
         self.terminal = np.ascontiguousarray(tr["terminal"][keep], dtype=bool)
 

@@ -292,6 +292,10 @@ class BetaPolicy(nn.Module):
         self.high = float(action_high)
         self.norm = RunningNorm(obs_dim)
         self.actor = BetaActor(obs_dim, hidden)
+        #: How an action becomes a speed when the policy drives (``methods._action``): None
+        #: means the action is the speed itself. Set by whoever builds the policy; not part
+        #: of the state dict (it is configuration, stored beside the weights).
+        self.speed_window: Any = None
 
     def dist(self, obs: torch.Tensor) -> Beta:
         """Unit-interval Beta for raw observations ``[N, obs_dim]``."""

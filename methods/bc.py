@@ -2,7 +2,9 @@
 
 The same Beta actor as the adversarial methods (two hidden layers of 32, ReLU) fitted by
 maximum likelihood to the demonstrations' (observation, next-step speed) pairs, with no
-simulation during training. It acts by the Beta mode (see methods/_learned.py).
+simulation during training. It acts by the Beta mode (see methods/_learned.py). With
+``action="window"`` the speed is a point of the window the dynamics allow instead
+(methods/_action.py).
 """
 
 from __future__ import annotations
@@ -14,8 +16,7 @@ import numpy as np
 import torch
 
 from benchmark.plugins import FitContext, Method
-from methods._learned import BetaSpeedPolicy, fit_bc
-from methods._nets import BetaPolicy
+from methods._learned import BetaSpeedPolicy, fit_bc, new_speed_policy, policy_actions
 
 MICHIE_1990 = """@inproceedings{michie1990cognitive,
   title     = {Cognitive models from subcognitive skills},
@@ -43,6 +44,8 @@ class BC(Method):
         """Adam learning rate (paper: 0.001)."""
         hidden: tuple[int, ...] = (32, 32)
         """Hidden widths of the actor (paper: FC(32), FC(32))."""
+        action: str = "speed"
+        """Action parameterisation (methods/_action.py): "speed" (default) or "window"."""
         eval_mode: str = "mode"
         """How the policy acts in evaluation: "mode" (most likely action), "mean" or "sample"."""
 
@@ -53,14 +56,20 @@ class BC(Method):
         high = float(d.meta.get("v_max", 11.11))
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(ctx.seed)
-            self.net = BetaPolicy(d.obs.shape[1], 0.0, high, tuple(self.params.hidden))
-        fit_bc(self.net, d.obs, d.action, epochs=self.params.epochs,
+            self.net = new_speed_policy(d.obs.shape[1], high, action=self.params.action,
+                                        dynamics=ctx.task.dynamics,
+                                        step_length=ctx.task.step_length,
+                                        hidden=tuple(self.params.hidden))
+        fit_bc(self.net, d.obs, policy_actions(self.net, d.obs, d.action), epochs=self.params.epochs,
                batch_size=self.params.batch_size, lr=self.params.lr,
                rng=np.random.default_rng(ctx.seed), log=ctx.log, progress=ctx.progress)
         self._seed = ctx.seed
 
     def save(self, folder: Path) -> None:
-        torch.save({"policy": self.net.state_dict()}, Path(folder) / "model.pt")
+        window = self.net.speed_window
+        torch.save({"policy": self.net.state_dict(),
+                    "speed_window": None if window is None else window.to_dict()},
+                   Path(folder) / "model.pt")
 
     def policy(self) -> BetaSpeedPolicy:
         return BetaSpeedPolicy(self.net, mode=self.params.eval_mode, seed=self._seed)

@@ -62,6 +62,10 @@ class AdversarialParams:
     profile, PS-AIRL seed 0: "zero" 198 m RMSE, 616 red-light violations, mean travel time
     60 s (expert 118 s); "bootstrap" 190 m, 595, 64 s. So this bias is not what makes the
     generator race; see NOTES.md for the cause found."""
+    action: str = "speed"
+    """Action parameterisation (methods/_action.py): "speed" (the next-step speed itself, the
+    paper's wording, clipped by the environment; default) or "window" (a point of the speeds
+    the dynamics allow from the current one; measured no better, see methods/_action.py)."""
     eval_mode: str = "mode"
     """How the policy acts in evaluation: "mode" (most likely action), "mean" or "sample"."""
 

@@ -31,7 +31,8 @@ from benchmark.plugins import FitContext  # noqa: E402
 from benchmark.scenario import build  # noqa: E402
 from benchmark.tasks import load_tasks  # noqa: E402
 from methods._adversarial import AdversarialConfig, AdversarialTrainer, AIRLDiscriminator  # noqa: E402
-from methods._learned import ExpertTransitions  # noqa: E402
+from methods._action import make_window  # noqa: E402
+from methods._learned import ExpertTransitions, policy_env  # noqa: E402
 from methods._ps_trpo import PSTRPO, PSTRPOConfig  # noqa: E402
 from methods.ma_gail import AdversarialParams  # noqa: E402
 
@@ -76,11 +77,17 @@ def main() -> int:
     # 2. PS-AIRL training on the same env settings (after the same warm-up).
     cfg = PSTRPOConfig(update_period=p.update_period, critic_epochs=p.generator_epochs,
                        batch_size=p.batch_size, seed=0)
-    algo = PSTRPO(demos.obs.shape[1], 0.0, high, cfg)
+    # The plugin's default action parameterisation (methods/_action.py).
+    if p.action == "window":
+        window = make_window(demos.obs.shape[1], ctx.task.dynamics, ctx.task.step_length, high)
+        algo = PSTRPO(demos.obs.shape[1], window.low, window.high, cfg)
+        algo.policy.speed_window = window
+    else:
+        algo = PSTRPO(demos.obs.shape[1], 0.0, high, cfg)
     trainer = AdversarialTrainer(algo, AIRLDiscriminator(demos.obs.shape[1], (32, 32), 0.99),
-                                 ExpertTransitions(demos),
+                                 ExpertTransitions(demos, algo.policy),
                                  AdversarialConfig(batch_size=p.batch_size), seed=0)
-    env = ctx.make_env()
+    env = policy_env(algo.policy, ctx.make_env())
     algo.collect(env, args.warmup)  # warm-up, not timed
     rows: list[dict] = []
     t0 = time.perf_counter()

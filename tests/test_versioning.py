@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+from benchmark import versioning
 from benchmark.versioning import EVAL_CODE, TRAJECTORY_CODE, eval_code
 
 
@@ -32,3 +35,13 @@ def test_reward_protocol_runs_depend_on_the_expert_trainer_code(monkeypatch) -> 
     monkeypatch.setattr(versioning, "methods_code_hash", lambda files=(): "edited")
     after = (config_hash(traj, *args), config_hash(rew, *args))
     assert after[0] == before[0] and after[1] != before[1]
+
+
+def test_expert_trainer_code_lists_every_module_it_imports() -> None:
+    """The reward-optimal expert's cache key covers the learner modules it runs, transitively."""
+    from benchmark.plugins import plugin_dependencies
+
+    methods_dir = Path(versioning.__file__).resolve().parent.parent / "methods"
+    needed = {p.name for root in ("_learned.py", "_ps_trpo.py")
+              for p in plugin_dependencies(methods_dir / root)}
+    assert needed <= set(versioning.EXPERT_TRAINER_CODE)

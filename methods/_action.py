@@ -1,0 +1,173 @@
+"""How the learned speed policies (BC, MA-GAIL, PS-AIRL, the reward-optimal expert) turn a
+Beta sample into a vehicle's next-step speed: the action parameterisation.
+
+Two choices, set per plugin by its ``action`` parameter:
+
+* ``"speed"`` (the default) -- the action *is* the next-step speed, a Beta over ``[0, v_max]`` (the paper's
+  wording). The environment then clips it to what the dynamics allow,
+  ``[v - decel * dt, v + accel * dt]``. Most of ``[0, v_max]`` is infeasible from any given
+  speed, so many actions do the same thing; a discriminator that sees the raw action can tell
+  the policy from the expert by that alone; and the expert's point masses at the boundaries
+  (stopped in a queue: 28% of IDM's actions on HZ-3; cruising at v_max: 9%) get a log-density
+  near -150 (measured on hz3, ``ci``).
+* ``"window"`` -- the action ``u`` picks a point of the feasible interval:
+  ``speed = lo + clip(u, 0, 1) * (hi - lo)`` with ``lo = max(v - decel dt, 0)`` and
+  ``hi = min(v + accel dt, v_max)``, ``v`` read from the observation. Every action is feasible,
+  "brake as hard as allowed" and "hold v_max" are one fixed value each, and the Beta's support
+  is widened by ``margin`` on both sides, ``[-margin, 1 + margin]``, so those boundary actions
+  are interior points with a finite density (actions beyond ``[0, 1]`` are clipped: the usual
+  clipped-distribution treatment). The expert's speeds map to ``u`` through the same window.
+
+Measured (hz3, 2026-12-12; ``python -m benchmark``-equivalent fits, one run each unless stated),
+the window does **not** help, so ``speed`` stays the default and ``window`` is an ablation:
+
+* BC at ``ci``, 4 seeds: position RMSE 121-143 m with windows against 106-133 m with speeds,
+  red-light violations 17-29 against 5-12 (better in-sample fit, 0.31 against 0.47 m/s, worse
+  closed loop).
+* PS-AIRL with a 30,000-step budget: 146 m / 29 violations against 144 m / 29; both race at
+  v_max (mean travel time 55 s), the discriminator wins either way (accuracy 0.82 / 0.97).
+* The reward-optimal expert at ``ci``: mean reward -0.142 against -0.115 (SUMO's IDM: -0.127).
+
+The window uses the dynamics the policy was *trained* under: a policy applied directly under
+new dynamics (the dynamics-transfer "(D)" rows) keeps its own window, so it does not exploit
+abilities it never learned about; a policy retrained under new dynamics gets the new window.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+#: The parameterisations a plugin's ``action`` parameter may name.
+ACTIONS: tuple[str, ...] = ("window", "speed")
+
+
+@dataclass(frozen=True)
+class SpeedWindow:
+    """The feasible-speed window of one dynamics setting (see the module docstring).
+
+    Attributes:
+        speed_index: Column of the vehicle's own speed in the raw observation.
+        accel: Max acceleration (m/s^2) the window allows.
+        decel: Max deceleration (m/s^2).
+        dt: Step length (s).
+        v_max: Upper speed bound (m/s), as the ``speed`` parameterisation's.
+        margin: Widening of the Beta's support beyond ``[0, 1]`` on each side.
+    """
+
+    speed_index: int
+    accel: float
+    decel: float
+    dt: float
+    v_max: float
+    margin: float = 0.05
+
+    @property
+    def low(self) -> float:
+        """Lower bound of the Beta's support (policy units)."""
+        return -self.margin
+
+    @property
+    def high(self) -> float:
+        """Upper bound of the Beta's support (policy units)."""
+        return 1.0 + self.margin
+
+    def bounds(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(lo, hi)`` feasible next-step speeds for raw observations ``[N, D]``."""
+        v = np.asarray(obs, dtype=np.float64).reshape(len(obs), -1)[:, self.speed_index]
+        lo = np.maximum(v - self.decel * self.dt, 0.0)
+        hi = np.maximum(np.minimum(v + self.accel * self.dt, self.v_max), lo)
+        return lo, hi
+
+    def to_speed(self, obs: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Next-step speeds (m/s) for policy actions ``u [N]``."""
+        lo, hi = self.bounds(obs)
+        return lo + np.clip(np.asarray(u, dtype=np.float64).reshape(-1), 0.0, 1.0) * (hi - lo)
+
+    def from_speed(self, obs: np.ndarray, speed: np.ndarray) -> np.ndarray:
+        """Policy actions in ``[0, 1]`` that reproduce ``speed`` (clipped to the window).
+
+        An expert speed outside the window (an emergency stop harder than ``decel``) maps to the
+        nearest boundary; a zero-width window (a vehicle above ``v_max``) maps to 0.
+        """
+        lo, hi = self.bounds(obs)
+        width = hi - lo
+        s = np.asarray(speed, dtype=np.float64).reshape(-1)
+        u = np.where(width > 1e-9, (s - lo) / np.maximum(width, 1e-9), 0.0)
+        return np.clip(u, 0.0, 1.0).astype(np.float32)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready settings (stored with a saved policy)."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> SpeedWindow:
+        """Inverse of :meth:`to_dict`."""
+        return cls(**d)
+
+
+def make_window(obs_dim: int, dynamics: Any, step_length: float, v_max: float,
+                margin: float = 0.05) -> SpeedWindow:
+    """The window of a task's dynamics (``dynamics.accel``, ``dynamics.decel``) for an observation
+    of width ``obs_dim`` (the lane one-hot is the observation's first block)."""
+    from benchmark.env.core import N_FEATURES, feature_index
+
+    return SpeedWindow(speed_index=feature_index("speed", obs_dim - N_FEATURES),
+                       accel=float(dynamics.accel), decel=float(dynamics.decel),
+                       dt=float(step_length), v_max=float(v_max), margin=float(margin))
+
+
+def check_action(name: str) -> None:
+    """Raise a ValueError that names the choices if ``name`` is not a parameterisation."""
+    if name not in ACTIONS:
+        raise ValueError(f"action must be one of {ACTIONS}, got {name!r} "
+                         "(see methods/_action.py for what each means)")
+
+
+class WindowActionEnv:
+    """An agent-batch environment whose actions are window actions ``u`` instead of speeds.
+
+    Wraps the traffic environment for PS-TRPO: ``step(u)`` turns each acting vehicle's ``u``
+    into a speed with the observation it acted on, then steps the wrapped environment. Any
+    other attribute (``stats``, ``reward_fn``, ``close``...) is the wrapped environment's.
+    """
+
+    def __init__(self, env: Any, window: SpeedWindow) -> None:
+        self.env = env
+        self.window = window
+        self._obs = np.zeros((0, 0), dtype=np.float32)
+
+    def __getattr__(self, name: str) -> Any:
+        # Only called for attributes not found here: delegate to the wrapped env.
+        return getattr(self.env, name)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in ("env", "window", "_obs"):
+            object.__setattr__(self, name, value)
+        else:  # e.g. reward_fn: set it where the simulation reads it
+            setattr(self.env, name, value)
+
+    @property
+    def action_low(self) -> float:
+        """Lower bound of ``u``."""
+        return self.window.low
+
+    @property
+    def action_high(self) -> float:
+        """Upper bound of ``u``."""
+        return self.window.high
+
+    def reset(self, seed: int | None = None) -> tuple[list[str], np.ndarray]:
+        """Reset the wrapped env; remember the observations the next actions are taken on."""
+        ids, obs = self.env.reset(seed=seed)
+        self._obs = np.array(obs, dtype=np.float32, copy=True)
+        return ids, obs
+
+    def step(self, actions: np.ndarray) -> Any:
+        """Step with window actions for the agents of the last returned ids, in that order."""
+        speeds = self.window.to_speed(self._obs, actions) if len(self._obs) else np.zeros(0)
+        sb = self.env.step(speeds)
+        self._obs = np.array(sb.obs, dtype=np.float32, copy=True)
+        return sb

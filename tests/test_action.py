@@ -1,0 +1,143 @@
+"""The window action parameterisation (methods/_action.py): mapping, real SUMO stepping, and
+the learners that can use it (BC, MA-GAIL)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from benchmark.env.core import N_FEATURES, TrafficSim, feature_index
+from methods._action import SpeedWindow, WindowActionEnv, check_action, make_window
+
+N_LANES = 3
+OBS_DIM = N_LANES + N_FEATURES
+V = feature_index("speed", N_LANES)
+
+
+def _window() -> SpeedWindow:
+    return make_window(OBS_DIM, SimpleNamespace(accel=2.0, decel=4.0), 1.0, 11.0)
+
+
+def _obs(speeds: np.ndarray) -> np.ndarray:
+    obs = np.zeros((len(speeds), OBS_DIM), dtype=np.float32)
+    obs[:, V] = speeds
+    return obs
+
+
+def test_window_bounds_follow_the_dynamics_and_the_speed_range() -> None:
+    w = _window()
+    assert w.speed_index == V and (w.low, w.high) == (-0.05, 1.05)
+    lo, hi = w.bounds(_obs(np.array([0.0, 3.0, 10.0, 11.0])))
+    np.testing.assert_allclose(lo, [0.0, 0.0, 6.0, 7.0])
+    np.testing.assert_allclose(hi, [2.0, 5.0, 11.0, 11.0])
+
+
+def test_to_speed_and_from_speed_are_inverse_inside_the_window() -> None:
+    rng = np.random.default_rng(0)
+    w = _window()
+    obs = _obs(rng.uniform(0, 11, 500))
+    u = rng.uniform(0, 1, 500)
+    speeds = w.to_speed(obs, u)
+    lo, hi = w.bounds(obs)
+    assert np.all(speeds >= lo - 1e-9) and np.all(speeds <= hi + 1e-9)
+    np.testing.assert_allclose(w.from_speed(obs, speeds), u, atol=1e-5)
+
+
+def test_actions_beyond_the_window_act_as_its_boundary() -> None:
+    w = _window()
+    obs = _obs(np.array([5.0, 5.0]))
+    np.testing.assert_allclose(w.to_speed(obs, np.array([-0.05, 1.05])), [1.0, 7.0])
+    # An expert braking harder than decel (an emergency stop) maps to u = 0, not below.
+    np.testing.assert_allclose(w.from_speed(obs, np.array([0.0, 9.0])), [0.0, 1.0])
+    assert SpeedWindow.from_dict(w.to_dict()) == w
+
+
+def test_unknown_action_names_the_choices() -> None:
+    with pytest.raises(ValueError, match="window.*speed"):
+        check_action("accel")
+
+
+@pytest.mark.sumo
+def test_window_env_drives_sumo_at_the_mapped_speeds(tiny_scenario) -> None:
+    """Through the wrapper, u = 1 accelerates by accel * dt and u = 0 brakes by decel * dt."""
+    sim = TrafficSim(tiny_scenario, seed=3, horizon=60.0, accel=2.0, decel=4.0, controlled=True)
+    w = make_window(sim.obs_dim, SimpleNamespace(accel=2.0, decel=4.0), 1.0, sim.action_high)
+    env = WindowActionEnv(sim, w)
+    try:
+        ids, obs = env.reset(seed=3)
+        assert env.action_low == w.low and env.obs_dim == sim.obs_dim
+        checked = 0
+        for t in range(40):
+            u = np.full(len(ids), 1.0 if t < 20 else 0.0)
+            want = w.to_speed(obs, u)
+            sb = env.step(u)
+            got = dict(zip(sb.ids, sb.obs[:, w.speed_index], strict=True))
+            for vid, s in zip(sb.prev_ids, want, strict=True):
+                if vid in got:  # still in the network: its speed is what the window chose
+                    assert got[vid] == pytest.approx(min(s, sim._vmax[sim._vindex[vid]]), abs=1e-3)
+                    checked += 1
+            ids, obs = sb.ids, sb.obs
+        assert checked > 50
+    finally:
+        env.close()
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize("method", ["BC", "MA-GAIL"])
+def test_learners_with_window_actions_fit_drive_and_repeat(method: str, tiny_scenario,
+                                                           tmp_path: Path) -> None:
+    """A learner with action="window" fits on tiny, keeps every speed in its window, and the
+    same seed gives the same policy outputs."""
+    import torch
+
+    from benchmark.evaluate import demonstrations_for, task_route_file
+    from benchmark.plugins import FitContext
+    from benchmark.tasks import load_tasks
+    from methods.bc import BC
+    from methods.ma_gail import MAGAIL
+
+    task = load_tasks().get("tiny/trajectory-v0")
+    prof = task.profile("smoke")
+    demos = demonstrations_for(task, prof.horizon, 1, scenario=tiny_scenario,
+                               cache=tmp_path / "demos")
+    cls = {"BC": BC, "MA-GAIL": MAGAIL}[method]
+
+    def fit() -> np.ndarray:
+        ctx = FitContext(task=task, profile_name="smoke", profile=prof, scenario=tiny_scenario,
+                         demos=demos, expert_route_file=task_route_file(task, tiny_scenario),
+                         seed=4, workdir=tmp_path)
+        m = cls(cls.make_params({"action": "window"}, profile="smoke"))
+        m.fit(ctx)
+        m.save(tmp_path)
+        saved = torch.load(tmp_path / "model.pt")
+        assert saved["speed_window"]["accel"] == task.dynamics.accel
+        pol = m.policy()
+        speeds = pol.act(demos.obs, [""] * len(demos.obs))
+        lo, hi = pol.policy.speed_window.bounds(demos.obs)
+        assert np.all(speeds >= lo - 1e-6) and np.all(speeds <= hi + 1e-6)
+        return speeds
+
+    np.testing.assert_array_equal(fit(), fit())
+
+
+@pytest.mark.sumo
+def test_retraining_keeps_window_actions_with_the_new_dynamics(tiny_scenario) -> None:
+    """Dynamics transfer: a window policy retrained under 5/5 gets the 5/5 window; a policy
+    applied directly keeps its own (methods/_action.py)."""
+    from benchmark.protocols import train_reward_policy
+    from benchmark.tasks import load_tasks
+    from methods._learned import new_speed_policy
+
+    task = load_tasks().get("tiny/dynamics-transfer-v0")
+    sim = TrafficSim(tiny_scenario, seed=0, horizon=1.0)
+    init = new_speed_policy(sim.obs_dim, sim.action_high, action="window",
+                            dynamics=task.dynamics, step_length=task.step_length)
+    algo = train_reward_policy(tiny_scenario, task, 30.0, task.transfer_dynamics, steps=20,
+                               seed=1, init_policy=init)
+    w = algo.policy.speed_window
+    assert (w.accel, w.decel) == (task.transfer_dynamics.accel, task.transfer_dynamics.decel)
+    assert (init.speed_window.accel, init.speed_window.decel) == (task.dynamics.accel,
+                                                                  task.dynamics.decel)
