@@ -141,3 +141,26 @@ def test_retraining_keeps_window_actions_with_the_new_dynamics(tiny_scenario) ->
     assert (w.accel, w.decel) == (task.transfer_dynamics.accel, task.transfer_dynamics.decel)
     assert (init.speed_window.accel, init.speed_window.decel) == (task.dynamics.accel,
                                                                   task.dynamics.decel)
+
+
+def _load_script(name: str):
+    import importlib.util
+
+    path = Path(__file__).resolve().parent.parent / "scripts" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.sumo
+def test_ablation_script_fits_evaluates_and_reports(capsys) -> None:
+    """scripts/ablate_learner.py: the ablation loop NOTES.md's findings were measured with."""
+    mod = _load_script("ablate_learner")
+    assert mod.main(["PS-AIRL", "--task", "tiny/trajectory-v0", "--horizon", "60",
+                     "--steps", "150", "--set", "action=window", "bc_epochs=1"]) == 0
+    out = capsys.readouterr().out
+    assert "action=window" in out and "rmse_position" in out
+    assert "disc_accuracy_expert" in out and "r(s) on expert states" in out
+    with pytest.raises(SystemExit, match="name=value"):
+        mod.main(["BC", "--set", "epochs"])
