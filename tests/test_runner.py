@@ -455,11 +455,12 @@ def test_manifest_has_the_required_fields(clean_sweep: Any) -> None:
     src = Path(man["plugin"]["source"])
     assert src == REPO / "methods" / "expert.py"
     # The plugin's code hash: its file and the methods modules it imports (Expert uses
-    # _learned.py and _nets.py for the reward-optimal expert), in the order they are hashed.
+    # _learned.py, and through it _action.py and _nets.py, for the reward-optimal expert),
+    # in the order they are hashed.
     from benchmark.plugins import plugin_dependencies
 
     deps = plugin_dependencies(src)
-    assert [d.name for d in deps] == ["expert.py", "_learned.py", "_nets.py"]
+    assert [d.name for d in deps] == ["expert.py", "_action.py", "_learned.py", "_nets.py"]
     h = hashlib.sha256()
     for d in deps:
         h.update(d.name.encode() + b"\0" + hashlib.sha256(d.read_bytes()).digest())
