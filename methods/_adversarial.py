@@ -207,7 +207,7 @@ class AdversarialTrainer:
             # Policy rows then expert rows in one tensor each, so a minibatch (b policy + b
             # expert rows) is one forward pass: the networks are tiny and per-call overhead,
             # not arithmetic, is what costs at batch 64.
-            joint = [torch.cat([xp, xe]) for xp, xe in zip(pol, ex)]
+            joint = [torch.cat([xp, xe]) for xp, xe in zip(pol, ex, strict=True)]
             perm = torch.from_numpy(self.rng.permutation(n))
             for s in range(0, n, bs):
                 idx = perm[s:s + bs]
