@@ -29,8 +29,8 @@ from __future__ import annotations
 
 import json
 import time
-from pathlib import Path
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -47,14 +47,11 @@ EXPERT_ACTION = "speed"
 
 def _trpo(sim: Any, dynamics: Any, step_length: float, seed: int, action: str) -> Any:
     """PS-TRPO for ``sim`` whose policy's actions are ``action`` under ``dynamics``."""
-    from methods._action import make_window
+    from methods._action import action_space
     from methods._ps_trpo import PSTRPO, PSTRPOConfig
 
-    cfg = PSTRPOConfig(seed=seed % (2**31))
-    if action == "speed":
-        return PSTRPO(sim.obs_dim, 0.0, sim.action_high, cfg)
-    window = make_window(sim.obs_dim, dynamics, step_length, sim.action_high)
-    algo = PSTRPO(sim.obs_dim, window.low, window.high, cfg)
+    low, high, window = action_space(action, sim.obs_dim, dynamics, step_length, sim.action_high)
+    algo = PSTRPO(sim.obs_dim, low, high, PSTRPOConfig(seed=seed % (2**31)))
     algo.policy.speed_window = window
     return algo
 

@@ -119,6 +119,17 @@ def make_window(obs_dim: int, dynamics: Any, step_length: float, v_max: float,
                        dt=float(step_length), v_max=float(v_max), margin=float(margin))
 
 
+def action_space(action: str, obs_dim: int, dynamics: Any, step_length: float,
+                 v_max: float) -> tuple[float, float, SpeedWindow | None]:
+    """``(low, high, window)`` of a policy with parameterisation ``action``: the Beta's support
+    and the window that turns its actions into speeds (None for ``"speed"``)."""
+    check_action(action)
+    if action == "speed":
+        return 0.0, float(v_max), None
+    window = make_window(obs_dim, dynamics, step_length, v_max)
+    return window.low, window.high, window
+
+
 def check_action(name: str) -> None:
     """Raise a ValueError that names the choices if ``name`` is not a parameterisation."""
     if name not in ACTIONS:

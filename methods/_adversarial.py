@@ -296,30 +296,25 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
     then the adversarial loop for the run's simulator-step budget (``ctx.budget``; every step
     of the training simulation is charged to the run).
     """
-    from methods._action import check_action
+    from methods._action import action_space
     from methods._learned import fit_bc, policy_actions, policy_env
     from methods._ps_trpo import PSTRPOConfig
 
     p = method.params
     if p.exit_value not in ("bootstrap", "zero"):
         raise ValueError(f"exit_value must be 'bootstrap' or 'zero', got {p.exit_value!r}")
-    check_action(p.action)
     demos = ctx.demos
     obs_dim = demos.obs.shape[1]
-    high = float(demos.meta.get("v_max", 11.11))
+    v_max = float(demos.meta.get("v_max", 11.11))
     cfg = PSTRPOConfig(gamma=p.gamma, gae_lambda=p.gae_lambda, max_kl=p.max_kl,
                        update_period=p.update_period, critic_lr=p.lr,
                        critic_epochs=p.generator_epochs, batch_size=p.batch_size,
                        hidden=tuple(p.hidden), seed=ctx.seed % (2**31),
                        terminal_value=p.exit_value)
-    if p.action == "window":
-        from methods._action import make_window
-
-        window = make_window(obs_dim, ctx.task.dynamics, ctx.task.step_length, high)
-        algo = PSTRPO(obs_dim, window.low, window.high, cfg)
-        algo.policy.speed_window = window
-    else:
-        algo = PSTRPO(obs_dim, 0.0, high, cfg)
+    low, high, window = action_space(p.action, obs_dim, ctx.task.dynamics,
+                                     ctx.task.step_length, v_max)
+    algo = PSTRPO(obs_dim, low, high, cfg)
+    algo.policy.speed_window = window
     if p.bc_epochs > 0:
         fit_bc(algo.policy, demos.obs, policy_actions(algo.policy, demos.obs, demos.action),
                epochs=p.bc_epochs, batch_size=p.batch_size, lr=p.lr,

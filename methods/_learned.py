@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from methods._action import WindowActionEnv, check_action, make_window
+from methods._action import WindowActionEnv, action_space
 from methods._nets import BetaPolicy, adam
 
 
@@ -51,8 +51,7 @@ class BetaSpeedPolicy:
             with torch.no_grad():
                 a = p.act(np.asarray(obs), deterministic=self.mode == "mean", rng=self.rng)
         a = np.clip(np.asarray(a, dtype=np.float64), p.low, p.high)
-        window = getattr(p, "speed_window", None)
-        return a if window is None else window.to_speed(np.asarray(obs), a)
+        return a if p.speed_window is None else p.speed_window.to_speed(np.asarray(obs), a)
 
 
 def fit_bc(policy: BetaPolicy, obs: np.ndarray, actions: np.ndarray, *, epochs: int,
@@ -103,11 +102,8 @@ def new_speed_policy(obs_dim: int, v_max: float, *, action: str, dynamics: Any,
         step_length: Simulation step (s).
         hidden: Actor hidden widths.
     """
-    check_action(action)
-    if action == "speed":
-        return BetaPolicy(obs_dim, 0.0, v_max, hidden)
-    window = make_window(obs_dim, dynamics, step_length, v_max)
-    pol = BetaPolicy(obs_dim, window.low, window.high, hidden)
+    low, high, window = action_space(action, obs_dim, dynamics, step_length, v_max)
+    pol = BetaPolicy(obs_dim, low, high, hidden)
     pol.speed_window = window
     return pol
 

@@ -30,8 +30,8 @@ from benchmark.evaluate import demonstrations_for, task_route_file  # noqa: E402
 from benchmark.plugins import FitContext  # noqa: E402
 from benchmark.scenario import build  # noqa: E402
 from benchmark.tasks import load_tasks  # noqa: E402
+from methods._action import action_space  # noqa: E402
 from methods._adversarial import AdversarialConfig, AdversarialTrainer, AIRLDiscriminator  # noqa: E402
-from methods._action import make_window  # noqa: E402
 from methods._learned import ExpertTransitions, policy_env  # noqa: E402
 from methods._ps_trpo import PSTRPO, PSTRPOConfig  # noqa: E402
 from methods.ma_gail import AdversarialParams  # noqa: E402
@@ -78,12 +78,10 @@ def main() -> int:
     cfg = PSTRPOConfig(update_period=p.update_period, critic_epochs=p.generator_epochs,
                        batch_size=p.batch_size, seed=0)
     # The plugin's default action parameterisation (methods/_action.py).
-    if p.action == "window":
-        window = make_window(demos.obs.shape[1], ctx.task.dynamics, ctx.task.step_length, high)
-        algo = PSTRPO(demos.obs.shape[1], window.low, window.high, cfg)
-        algo.policy.speed_window = window
-    else:
-        algo = PSTRPO(demos.obs.shape[1], 0.0, high, cfg)
+    a_low, a_high, window = action_space(p.action, demos.obs.shape[1], ctx.task.dynamics,
+                                         ctx.task.step_length, high)
+    algo = PSTRPO(demos.obs.shape[1], a_low, a_high, cfg)
+    algo.policy.speed_window = window
     trainer = AdversarialTrainer(algo, AIRLDiscriminator(demos.obs.shape[1], (32, 32), 0.99),
                                  ExpertTransitions(demos, algo.policy),
                                  AdversarialConfig(batch_size=p.batch_size), seed=0)
