@@ -939,6 +939,17 @@ def prepare_task(tasks_path: str, task_id: str, profile: str, demo_seed: int) ->
         from benchmark.scenario import build
         from benchmark.tasks import load_tasks
 
+        # One torch thread, as in the runs (run_one): the reward-optimal expert's training
+        # (PS-TRPO, 32x32 networks) is all small ops, where extra intra-op threads only
+        # contend with the other workers, and torch's float results depend on the thread
+        # count (measured: the same ci expert scored -0.138 with 1 thread, -0.118 with 2),
+        # so the cached expert would depend on the machine's core count.
+        try:
+            import torch
+
+            torch.set_num_threads(1)
+        except ImportError:
+            pass
         task = load_tasks(tasks_path).get(task_id)
         prof = task.profile(profile)
         scenario = build(task.dataset)

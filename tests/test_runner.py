@@ -504,3 +504,27 @@ def test_jobs_below_one_is_refused(tmp_path: Path, jobs: str) -> None:
     assert not results.exists()
     with pytest.raises(ValueError, match="--jobs must be >= 1"):
         sweep([], jobs=int(jobs))
+
+
+def test_prepare_task_trains_with_one_torch_thread(monkeypatch: pytest.MonkeyPatch) -> None:
+    # The cached reward-optimal expert must not depend on the machine's core count: torch's
+    # results change with its thread count, and prepare workers are fresh processes.
+    import torch
+
+    from benchmark import evaluate, protocols
+    from benchmark.runner import prepare_task
+
+    seen: list[int] = []
+
+    def record(*args: Any, **kwargs: Any) -> None:  # stands in for the (slow) training
+        seen.append(torch.get_num_threads())
+
+    monkeypatch.setattr(evaluate, "demonstrations_for", record)
+    monkeypatch.setattr(protocols, "learned_expert", record)
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        assert prepare_task(str(DEFAULT_TASKS_PATH), "tiny/reward-recovery-v0", "smoke", 1) == ""
+    finally:
+        torch.set_num_threads(before)
+    assert seen == [1, 1]
