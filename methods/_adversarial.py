@@ -310,7 +310,8 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
                        update_period=p.update_period, critic_lr=p.lr,
                        critic_epochs=p.generator_epochs, batch_size=p.batch_size,
                        hidden=tuple(p.hidden), seed=ctx.seed % (2**31),
-                       terminal_value=p.exit_value)
+                       terminal_value=p.exit_value, ent_coef=p.ent_coef,
+                       max_concentration=p.max_concentration or None)
     low, high, window = action_space(p.action, obs_dim, ctx.task.dynamics,
                                      ctx.task.step_length, v_max)
     algo = PSTRPO(obs_dim, low, high, cfg)

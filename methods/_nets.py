@@ -216,19 +216,37 @@ class BetaActor(nn.Module):
     With a near-zero initial output, ``alpha = beta = 1 + log 2 ~ 1.69``: a broad bump centred on
     the middle of the action range, a good exploratory start.
 
+    **Concentration cap** (``max_concentration``, off by default). A Beta fitted to a
+    deterministic expert, or driven by a policy gradient, can grow ``alpha + beta`` without
+    bound; then actions a few widths from the mode have log-densities of -30 to -60 and are
+    never sampled, so the policy cannot discover them (measured on the adversarial learners,
+    NOTES.md). With a cap ``K``, ``(alpha - 1, beta - 1)`` are scaled down together whenever
+    ``alpha + beta > K``: the mean stays nearly where it was and the spread never falls below
+    that of a ``Beta`` of concentration ``K``.
+
     Args:
         obs_dim: Input width (already normalised observations).
         hidden: Hidden widths; the paper uses two layers of 32.
+        max_concentration: Upper bound on ``alpha + beta`` (> 2), or None for none.
     """
 
-    def __init__(self, obs_dim: int, hidden: Sequence[int] = (32, 32)) -> None:
+    def __init__(self, obs_dim: int, hidden: Sequence[int] = (32, 32),
+                 max_concentration: float | None = None) -> None:
         super().__init__()
+        if max_concentration is not None and not max_concentration > 2.0:
+            raise ValueError(f"max_concentration must exceed 2 (alpha, beta >= 1), got {max_concentration}")
         self.net = mlp(obs_dim, hidden, 2, out_gain=0.01)
+        self.max_concentration = max_concentration
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Return ``(alpha, beta)``, each shape ``[N]`` and ``>= 1``."""
+        """Return ``(alpha, beta)``, each shape ``[N]`` and ``>= 1`` (sum capped if asked)."""
         z = self.net(obs)
         ab = nn.functional.softplus(z) + 1.0
+        if self.max_concentration is not None:
+            excess = ab - 1.0
+            room = self.max_concentration - 2.0
+            scale = torch.clamp(room / excess.sum(dim=1, keepdim=True).clamp_min(1e-12), max=1.0)
+            ab = 1.0 + excess * scale
         return ab[:, 0], ab[:, 1]
 
     def dist(self, obs: torch.Tensor) -> Beta:
@@ -279,10 +297,12 @@ class BetaPolicy(nn.Module):
         action_low: Lower bound of the scalar action.
         action_high: Upper bound of the scalar action.
         hidden: Actor hidden widths.
+        max_concentration: Cap on the Beta's ``alpha + beta`` (:class:`BetaActor`), None for none.
     """
 
     def __init__(
-        self, obs_dim: int, action_low: float, action_high: float, hidden: Sequence[int] = (32, 32)
+        self, obs_dim: int, action_low: float, action_high: float, hidden: Sequence[int] = (32, 32),
+        max_concentration: float | None = None,
     ) -> None:
         super().__init__()
         if not action_high > action_low:
@@ -291,7 +311,7 @@ class BetaPolicy(nn.Module):
         self.low = float(action_low)
         self.high = float(action_high)
         self.norm = RunningNorm(obs_dim)
-        self.actor = BetaActor(obs_dim, hidden)
+        self.actor = BetaActor(obs_dim, hidden, max_concentration)
         #: How an action becomes a speed when the policy drives (``methods._action``): None
         #: means the action is the speed itself. Set by whoever builds the policy; not part
         #: of the state dict (it is configuration, stored beside the weights).

@@ -254,6 +254,12 @@ class PSTRPOConfig:
     """Standardise advantages over the rollout before the surrogate (as sb3-contrib does)."""
     terminal_value: Literal["zero", "bootstrap"] = "zero"
     """Value after an agent leaves the network: 0 (true terminal) or V(next_obs); see module doc."""
+    ent_coef: float = 0.0
+    """Weight of the mean action entropy added to the TRPO surrogate (0: plain TRPO, as the
+    paper and sb3-contrib). The advantages are standardised, so this is relative to one
+    standard deviation of advantage."""
+    max_concentration: float | None = None
+    """Cap on the Beta's ``alpha + beta`` (``methods._nets.BetaActor``); None: no cap."""
     seed: int = 0
     """Seed of the numpy Generator and of the private torch RNG stream."""
 
@@ -560,7 +566,8 @@ def trpo_step(
 ) -> dict[str, float]:
     """One trust-region step of ``actor`` in place (Schulman et al. 2015; sb3-contrib's recipe).
 
-    Maximises the surrogate ``mean(ratio * adv)`` subject to ``mean KL(pi_old || pi) <= max_kl``:
+    Maximises the surrogate ``mean(ratio * adv)`` (plus ``ent_coef`` times the mean entropy,
+    if set) subject to ``mean KL(pi_old || pi) <= max_kl``:
     the natural-gradient direction ``s = (F + damping I)^-1 g`` by conjugate gradient on
     Fisher-vector products (double backprop through the KL, whose Hessian at ``pi = pi_old`` is
     the Fisher matrix), scaled to the quadratic-model boundary ``sqrt(2 max_kl / s^T F s)``, then a
@@ -591,7 +598,10 @@ def trpo_step(
     def surrogate_and_kl() -> tuple[torch.Tensor, torch.Tensor]:
         dist = actor.dist(z)
         ratio = torch.exp(beta_action_log_prob(dist, actions, low, high) - logp_old)
-        return (ratio * adv).mean(), kl_divergence(old_dist, dist).mean()
+        surr = (ratio * adv).mean()
+        if cfg.ent_coef:  # no term at all when off: plain TRPO keeps its exact numerics
+            surr = surr + cfg.ent_coef * beta_action_entropy(dist, low, high).mean()
+        return surr, kl_divergence(old_dist, dist).mean()
 
     surr, kl = surrogate_and_kl()
     g = flat_grad(surr, params, retain_graph=True)
@@ -665,7 +675,8 @@ class PSTRPO:
         # Private torch RNG stream: seeded once, swapped in around every torch-random operation.
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(cfg.seed)
-            self.policy = BetaPolicy(obs_dim, action_low, action_high, cfg.hidden)
+            self.policy = BetaPolicy(obs_dim, action_low, action_high, cfg.hidden,
+                                     cfg.max_concentration)
             self.critic = Critic(obs_dim, cfg.hidden)
             self._torch_rng = torch.get_rng_state()
         self.critic_opt = adam(self.critic.parameters(), lr=cfg.critic_lr)

@@ -68,6 +68,10 @@ class AdversarialParams:
     the dynamics allow from the current one; measured no better, see methods/_action.py)."""
     eval_mode: str = "mode"
     """How the policy acts in evaluation: "mode" (most likely action), "mean" or "sample"."""
+    ent_coef: float = 0.0
+    """Entropy bonus in the generator's TRPO surrogate (0: the paper's plain TRPO)."""
+    max_concentration: float = 0.0
+    """Cap on the generator Beta's alpha + beta (methods/_nets.py, BetaActor); 0: no cap."""
 
 
 class MAGAIL(Method):

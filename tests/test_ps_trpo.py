@@ -16,6 +16,7 @@ from methods._nets import (
     BetaPolicy,
     RunningNorm,
     action_to_unit,
+    beta_action_entropy,
     beta_action_log_prob,
     unit_to_action,
 )
@@ -161,6 +162,51 @@ def test_beta_params_at_least_one_and_mean_action() -> None:
     edge = torch.tensor([0.0, 15.0, 15.2])
     assert torch.isfinite(pol.log_prob(torch.from_numpy(obs[:3]), edge)).all()
     assert pol.act(np.zeros((0, 3), np.float32)).shape == (0,)
+
+
+def test_concentration_cap_bounds_alpha_plus_beta_and_keeps_the_mean_side() -> None:
+    torch.manual_seed(0)
+    free = BetaActor(3)
+    capped = BetaActor(3, max_concentration=20.0)
+    capped.load_state_dict(free.state_dict())
+    with torch.no_grad():
+        for p in free.parameters():
+            p.normal_(0.0, 3.0)  # extreme outputs: alpha + beta far beyond 20
+    capped.load_state_dict(free.state_dict())
+    z = torch.randn(512, 3)
+    with torch.no_grad():
+        a0, b0 = free(z)
+        a1, b1 = capped(z)
+    assert float((a0 + b0).max()) > 100.0  # the cap has something to do
+    assert bool(((a1 + b1) <= 20.0 + 1e-4).all())
+    assert bool((a1 >= 1.0).all()) and bool((b1 >= 1.0).all())
+    # Below the cap nothing changes; above it the mode keeps its side of the interval.
+    under = (a0 + b0) <= 20.0
+    assert torch.allclose(a0[under], a1[under]) and torch.allclose(b0[under], b1[under])
+    assert bool(((a0 > b0) == (a1 > b1)).all())
+    # A capped Beta keeps a usable density one half-interval away from a boundary mode.
+    far = beta_action_log_prob(torch.distributions.Beta(a1, b1), torch.full((512,), 0.5), 0.0, 1.0)
+    assert float(far.min()) > -15.0
+    with pytest.raises(ValueError, match="max_concentration"):
+        BetaActor(3, max_concentration=2.0)
+
+
+def test_entropy_bonus_raises_entropy_of_trpo_step() -> None:
+    # With zero advantages plain TRPO has nothing to do; the bonus alone widens the policy.
+    torch.manual_seed(0)
+    actor = BetaActor(3, hidden=(8, 8))
+    with torch.no_grad():
+        actor.net[-1].bias.copy_(torch.tensor([3.0, 3.0]))  # a narrow start
+    z = torch.randn(400, 3)
+    with torch.no_grad():
+        actions = unit_to_action(actor.dist(z).sample().clamp(1e-3, 1 - 1e-3), 0.0, 10.0)
+    adv = torch.zeros(400)
+    ent0 = float(beta_action_entropy(actor.dist(z), 0.0, 10.0).mean())
+    plain = trpo_step(actor, z, actions, adv, 0.0, 10.0, PSTRPOConfig())
+    assert plain["line_search_success"] == 0.0  # no gain to be had
+    info = trpo_step(actor, z, actions, adv, 0.0, 10.0, PSTRPOConfig(ent_coef=0.1))
+    assert info["line_search_success"] == 1.0 and 0.0 < info["kl"] <= 0.01
+    assert info["entropy"] > ent0 + 0.01, (ent0, info["entropy"])
 
 
 def test_running_norm_matches_numpy_and_is_frozen_outside_update() -> None:
