@@ -22,6 +22,13 @@ form pays them to leave early or to linger -- exit timing would leak reward info
 log-odds has no fixed sign. For the same reason the value after an exit is zero in PS-TRPO and
 AIRL's shaping term ``h_phi(s')`` is zero at an exit (an absorbing state of value 0).
 
+Diagnostics (one ``diagnostics.jsonl`` row per iteration): discriminator accuracy on expert
+and policy transitions, surrogate reward, policy entropy, KL, timings, and a census of the
+rollout beside the expert's: the share of stopped vehicles (``rollout_stopped_fraction``
+against ``expert_stopped_fraction``) and the mean speed. On HZ-3 the expert's vehicles are
+stopped in about a third of their transitions; a generator whose sampled speeds never hold
+exactly 0 shows a census near 0 from the first iterations on.
+
 Inputs: observations are standardised with statistics of the demonstrations (frozen), actions
 scaled to [0, 1]. With window actions (``methods/_action.py``, the default) the discriminator and
 ``log pi`` see the action clipped to the window, ``[0, 1]``: actions beyond it drive the same
@@ -44,6 +51,20 @@ from methods import _npmlp
 from methods._learned import ExpertTransitions
 from methods._nets import adam, mlp
 from methods._ps_trpo import PSTRPO
+
+
+#: A vehicle slower than this counts as stopped in the rollout census (SUMO's own threshold
+#: for a halting vehicle).
+HALTING_SPEED = 0.1
+
+
+def speed_census(next_obs: np.ndarray, speed_col: int | None) -> dict[str, float]:
+    """Share of stopped vehicles and mean speed over transitions' next states (empty if the
+    observation has no speed column)."""
+    if speed_col is None or len(next_obs) == 0:
+        return {}
+    v = np.asarray(next_obs)[:, speed_col]
+    return {"stopped_fraction": float(np.mean(v < HALTING_SPEED)), "mean_speed": float(np.mean(v))}
 
 
 class Standardizer:
@@ -129,6 +150,14 @@ class AdversarialTrainer:
         self.clip = (0.0, 1.0) if algo.policy.speed_window is not None else None
         self.opt = adam(disc.parameters(), lr=config.lr)
         self.iteration = 0
+        # The rollout census (logged per iteration beside the expert's): a generator whose
+        # vehicles never wait at a red shows here long before it shows in any metric.
+        from benchmark.env.core import N_FEATURES, feature_index
+
+        n_lanes = expert.obs.shape[1] - N_FEATURES
+        self.speed_col = feature_index("speed", n_lanes) if n_lanes >= 0 else None
+        self.expert_census = {f"expert_{k}": v
+                              for k, v in speed_census(expert.next_obs, self.speed_col).items()}
 
     # -- tensors --------------------------------------------------------------------------------
 
@@ -261,6 +290,8 @@ class AdversarialTrainer:
             log({"phase": "adversarial", "iteration": self.iteration, "env_steps": done,
                  "transitions": len(ro), **d,
                  "mean_surrogate_reward": float(ro.rewards.mean()),
+                 **{f"rollout_{k}": v for k, v in speed_census(ro.next_obs, self.speed_col).items()},
+                 **self.expert_census,
                  "entropy": up.get("entropy"), "kl": up.get("kl"),
                  "line_search_success": up.get("line_search_success"),
                  "value_loss": up.get("value_loss"), "wall_time": time.perf_counter() - t0,

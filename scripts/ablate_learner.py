@@ -1,7 +1,8 @@
 """Fit one learner with parameter overrides and a chosen budget, then evaluate it: the quick
 loop for ablations of BC, MA-GAIL and PS-AIRL (not a benchmark run: nothing is stored).
 
-Prints the trajectory metrics, the discriminator's last-20-iteration means, and for PS-AIRL
+Prints the trajectory metrics, the last-20-iteration means of the discriminator's accuracy
+and of the rollout census (stopped share and mean speed, beside the expert's), and for PS-AIRL
 what its learned reward r(s) says about the expert's states by speed, beside the
 discriminator's logit for alternative actions. This is how the findings in NOTES.md on the
 adversarial learners' racing were measured, e.g.::
@@ -113,7 +114,9 @@ def main(argv: list[str] | None = None) -> int:
         print("  last 20 iterations: " + ", ".join(
             f"{k} {np.mean([row[k] for row in adv]):.3f}"
             for k in ("disc_accuracy_expert", "disc_accuracy_policy", "entropy",
-                      "mean_surrogate_reward")))
+                      "mean_surrogate_reward", "rollout_stopped_fraction",
+                      "expert_stopped_fraction", "rollout_mean_speed", "expert_mean_speed")
+            if all(k in row for row in adv)))
     if getattr(m, "trainer", None) is not None:
         _airl_report(m.trainer, demos)
     return 0

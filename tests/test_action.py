@@ -162,5 +162,37 @@ def test_ablation_script_fits_evaluates_and_reports(capsys) -> None:
     out = capsys.readouterr().out
     assert "action=window" in out and "rmse_position" in out
     assert "disc_accuracy_expert" in out and "r(s) on expert states" in out
+    assert "rollout_stopped_fraction" in out and "expert_stopped_fraction" in out
     with pytest.raises(SystemExit, match="name=value"):
         mod.main(["BC", "--set", "epochs"])
+
+
+@pytest.mark.sumo
+def test_adversarial_diagnostics_carry_the_rollout_census(tiny_scenario, tmp_path: Path) -> None:
+    """Every adversarial iteration logs the share of stopped vehicles and the mean speed of its
+    rollout beside the expert's (the census that shows a generator that never waits)."""
+    from benchmark.evaluate import demonstrations_for, task_route_file
+    from benchmark.plugins import FitContext
+    from benchmark.tasks import load_tasks
+    from methods._adversarial import HALTING_SPEED
+    from methods.ps_airl import PSAIRL
+
+    task = load_tasks().get("tiny/trajectory-v0")
+    prof = task.profile("smoke")
+    demos = demonstrations_for(task, prof.horizon, 1, scenario=tiny_scenario,
+                               cache=tmp_path / "demos")
+    rows: list[dict] = []
+    ctx = FitContext(task=task, profile_name="smoke", profile=prof, scenario=tiny_scenario,
+                     demos=demos, expert_route_file=task_route_file(task, tiny_scenario),
+                     seed=4, workdir=tmp_path, log=rows.append)
+    m = PSAIRL(PSAIRL.make_params(profile="smoke"))
+    m.fit(ctx)
+    adv = [r for r in rows if r.get("phase") == "adversarial"]
+    assert adv
+    tr = demos.transitions()
+    v_next = tr["next_obs"][~tr["truncated"]][:, feature_index("speed", len(demos.meta["lane_ids"]))]
+    for r in adv:
+        assert 0.0 <= r["rollout_stopped_fraction"] <= 1.0
+        assert 0.0 <= r["rollout_mean_speed"] <= float(demos.meta["v_max"]) + 1e-6
+        assert r["expert_stopped_fraction"] == pytest.approx(float(np.mean(v_next < HALTING_SPEED)))
+        assert r["expert_mean_speed"] == pytest.approx(float(np.mean(v_next)), rel=1e-5)
