@@ -990,6 +990,9 @@ def sweep(planned: list[PlannedRun], *, jobs: int = 1, force: bool = False,
           prepare: bool = True) -> SweepResult:
     """Execute every non-cached run of a plan on a backend (a local process pool by default).
 
+    Runs start seed by seed: repetition 0 of every cell before any repetition 1, so a sweep
+    that is stopped early leaves complete single-seed tables.
+
     Each run's lock is taken just before it starts, so several runners on one results folder
     share the work instead of racing for it. A run another runner holds is put aside and
     tried again whenever a slot is free; with ``wait_locked`` the sweep ends only when it
@@ -1025,6 +1028,11 @@ def sweep(planned: list[PlannedRun], *, jobs: int = 1, force: bool = False,
             queue.append(pr)
     if not queue:
         return out
+    # Seed by seed: every cell's repetition 0 before any repetition 1 (stable, so the plan's
+    # task and method order holds within a repetition). A sweep stopped early, or still
+    # running, then has complete single-seed tables instead of some cells with every seed
+    # and others with none.
+    queue = deque(sorted(queue, key=lambda pr: pr.spec.rep))
     if prepare:
         prepare_tasks([pr.spec for pr in queue], jobs=jobs, on_event=on_event)
     own = backend is None

@@ -528,3 +528,48 @@ def test_prepare_task_trains_with_one_torch_thread(monkeypatch: pytest.MonkeyPat
     finally:
         torch.set_num_threads(before)
     assert seen == [1, 1]
+
+
+def test_sweep_starts_runs_seed_by_seed(tmp_path: Path) -> None:
+    # A sweep stopped early should leave complete single-seed tables: every cell's
+    # repetition 0 starts before any repetition 1, the plan's order kept within one.
+    from benchmark.backends import Backend, Outcome
+
+    class Recorder(Backend):
+        name = "recorder"
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.order: list[tuple[str, str, int]] = []
+            self.pending: list[Any] = []
+
+        @property
+        def slots(self) -> int:
+            return 1
+
+        @property
+        def running(self) -> int:
+            return len(self.pending)
+
+        def submit(self, spec: Any) -> None:
+            self.order.append((spec.task_id, spec.method, spec.rep))
+            self.pending.append(spec)
+
+        def wait(self, timeout: float | None = None) -> list[Outcome]:
+            done, self.pending = self.pending, []
+            return [Outcome(s, None, reason="not executed (ordering test)") for s in done]
+
+        def abort(self) -> None:
+            self.pending = []
+
+    runs, _ = plan(load_tasks(), discover(), profile="ci",
+                   tasks=["tiny/trajectory-v0", "tiny/krauss-sanity-v0"],
+                   methods=["Expert", "CFM-default"], results=tmp_path / "results")
+    assert [r.spec.rep for r in runs] != sorted(r.spec.rep for r in runs)  # plan: cell by cell
+    rec = Recorder()
+    res = sweep(runs, backend=rec, prepare=False)
+    assert len(res.failed) == len(runs) == 8
+    reps = [rep for _, _, rep in rec.order]
+    assert reps == sorted(reps)
+    plan_order = [(r.spec.task_id, r.spec.method) for r in runs if r.spec.rep == 0]
+    assert [(t, m) for t, m, rep in rec.order if rep == 0] == plan_order
