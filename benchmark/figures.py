@@ -16,9 +16,9 @@ Five kinds, each a function returning a :class:`matplotlib.figure.Figure`:
   is the hand-crafted reward of :func:`benchmark.reward.reward_from` with the obstacle speed
   ``v_l`` fixed. The defaults (documented at :data:`DEFAULT_SPEEDS`, :data:`DEFAULT_GAPS`,
   :data:`DEFAULT_OBSTACLE_SPEEDS`) draw it for ``v_l = 0`` (a stopped leader)
-  and ``v_l = 11 m/s`` (a leader at the speed limit), and behind a red light. The
-  reward-recovery protocol passes
-  learned reward functions to :func:`reward_heatmap` with the same axes.
+  and ``v_l = 11 m/s`` (a leader at the speed limit), and behind a red light;
+* :func:`learned_reward_figure` -- a method's learned reward beside the hand-crafted one on
+  the same states (the ``artifacts/reward_grid.npz`` the reward-recovery protocol stores).
 
 :func:`task_figures` loads one task's runs and writes every figure that its data allows as
 SVG; it is what ``python -m benchmark report`` uses.
@@ -477,6 +477,85 @@ def reward_heatmap(fn: RewardFn, speeds: np.ndarray, gaps: np.ndarray, title: st
     return fig
 
 
+def learned_reward_figure(grid: Mapping[str, np.ndarray], title: str) -> Figure:
+    """A learned reward beside the ground truth on the same states (``reward_grid.npz``).
+
+    Two panels over gap (x) and speed (y), each with its own colour scale: a learned reward is
+    identified only up to scale and shift (AIRL's also up to shaping), so shapes compare and
+    values do not.
+
+    Args:
+        grid: ``speeds [S]``, ``gaps [G]``, ``true [S, G]``, ``learned [S, G]`` and
+            ``leader_speed`` as written by :func:`benchmark.protocols.reward_grid`.
+        title: Figure title.
+
+    Raises:
+        ValueError: if the grid lacks a learned reward or holds NaN/inf.
+    """
+    speeds = np.asarray(grid["speeds"], dtype=float)
+    gaps = np.asarray(grid["gaps"], dtype=float)
+    if "learned" not in grid:
+        raise ValueError("learned_reward_figure(): the grid has no 'learned' reward")
+    panels = [("ground truth", np.asarray(grid["true"], dtype=float)),
+              ("learned", np.asarray(grid["learned"], dtype=float))]
+    for name, z in panels:
+        if z.shape != (len(speeds), len(gaps)):
+            raise ValueError(f"learned_reward_figure(): {name} has shape {z.shape}, expected "
+                             f"{(len(speeds), len(gaps))}")
+        if not np.isfinite(z).all():
+            raise ValueError(f"learned_reward_figure(): {name} holds NaN or inf")
+    dv = (speeds[-1] - speeds[0]) / max(len(speeds) - 1, 1) / 2.0
+    dg = (gaps[-1] - gaps[0]) / max(len(gaps) - 1, 1) / 2.0
+    with style():
+        fig = new_figure(8.4, 3.2)
+        axes = fig.subplots(1, 2)
+        for ax, (name, z) in zip(axes, panels, strict=True):
+            ax.grid(False)
+            im = ax.imshow(z, origin="lower", aspect="auto",
+                           extent=(gaps[0] - dg, gaps[-1] + dg, speeds[0] - dv, speeds[-1] + dv))
+            fig.colorbar(im, ax=ax, label="reward" if name == "ground truth" else "learned reward")
+            ax.set_xlabel("gap to leader (m)")
+            ax.set_ylabel("speed (m/s)")
+            ax.set_title(name)
+        fig.suptitle(title)
+    return fig
+
+
+def _learned_reward_figures(task_id: str, by_method: Mapping[str, list[StoredRun]],
+                            folder: Path, figs: list[FigureRef], notes: list[str]) -> None:
+    """(e'): each reward-learning method's learned reward beside the truth (its first rep
+    that stored ``artifacts/reward_grid.npz``), captioned with the rank correlations."""
+    for method, runs in by_method.items():
+        with_grid = [r for r in runs if (r.folder / "artifacts" / "reward_grid.npz").is_file()]
+        if not with_grid:
+            continue
+        r = with_grid[0]
+        try:
+            with np.load(r.folder / "artifacts" / "reward_grid.npz") as z:
+                grid = {k: z[k] for k in z.files}
+            if "learned" not in grid:
+                continue
+            fig = learned_reward_figure(grid, f"{task_id}: {method} (rep {r.rep})")
+        except (OSError, ValueError) as exc:
+            notes.append(f"{method}: learned-reward heatmap not drawn ({exc})")
+            continue
+        rhos = [((x.manifest.get("metrics") or {}).get("reward_rank_correlation"), x.rep)
+                for x in runs]
+        rho_txt = ", ".join(f"{rho:.2f} (rep {rep})" for rho, rep in rhos
+                            if isinstance(rho, (int, float)) and np.isfinite(rho))
+        slug = "".join(c if c.isalnum() else "_" for c in method.lower()).strip("_")
+        caption = (f"{method}'s learned reward (right; rep {r.rep}) beside the hand-crafted "
+                   "reward (left) on the same states: the median following state of the "
+                   "expert's demonstrations (green signal, leader at "
+                   f"{float(grid.get('leader_speed', np.nan)):.1f} m/s) with speed and gap "
+                   "varied. A learned reward is identified only up to scale and shift (AIRL's "
+                   "r(s) also up to shaping), so each panel has its own colour scale: compare "
+                   "shapes, not values. Spearman rank correlation of learned and true reward "
+                   "over the states the expert visits: " + (rho_txt or "not recorded") + ".")
+        figs.append(_save(fig, folder, f"reward_learned_{slug}.svg", f"reward_learned_{slug}",
+                          f"Learned reward: {method}", caption))
+
+
 # --------------------------------------------------------------------------------------------
 # One task's figures from stored runs
 # --------------------------------------------------------------------------------------------
@@ -715,7 +794,8 @@ def task_figures(task_id: str, protocol: str, runs: Sequence[StoredRun], folder:
     Trajectory figures (a, b) need the runs' ``trajectory.npz`` and the demonstrations in the
     cache; calibration curves (c) the CFM runs' ``artifacts/calibration_curve.csv``; training
     curves (d) numeric rows in ``diagnostics.jsonl`` of the other runs; reward-recovery tasks
-    always get the ground-truth reward heatmaps (e).
+    always get the ground-truth reward heatmaps (e), and each reward-learning method's
+    learned reward beside the truth where its runs stored ``artifacts/reward_grid.npz``.
 
     Args:
         task_id: The task.
@@ -735,6 +815,7 @@ def task_figures(task_id: str, protocol: str, runs: Sequence[StoredRun], folder:
     _training_figures(task_id, by_method, folder, figs, calibrated)
     if protocol == "reward-recovery":
         figs += ground_truth_figures(folder)
+        _learned_reward_figures(task_id, by_method, folder, figs, notes)
     if protocol in ("reward-recovery", "dynamics-transfer"):
         notes += expert_quality_notes(runs)
     return TaskFigures(tuple(figs), tuple(notes))
@@ -770,7 +851,7 @@ def expert_quality_notes(runs: Sequence[StoredRun]) -> list[str]:
 __all__ = [
     "CASE_STUDY_VEHICLES", "DEFAULT_GAPS", "DEFAULT_OBSTACLE_SPEEDS", "DEFAULT_SPEEDS",
     "STYLE", "StoredRun", "calibration_figure", "expert_quality_notes", "ground_truth_figures",
-    "ground_truth_reward",
+    "ground_truth_reward", "learned_reward_figure",
     "load_run", "method_color", "position_time_figure", "read_calibration_curve",
     "read_diagnostics", "reward_heatmap", "rmse_time_figure", "save_svg", "select_vehicles",
     "style", "task_figures", "training_figure", "training_keys",

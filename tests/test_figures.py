@@ -19,10 +19,30 @@ import pytest
 
 from benchmark import figures as F
 from benchmark.demos import Demonstrations
+from benchmark.env.core import N_FEATURES, feature_index
 from benchmark.metrics import rmse_over_time
 
 HORIZON = 60.0
 N_VEHICLES = 110
+#: A two-lane observation layout for the learned-reward heatmaps.
+TEST_LANES = 2
+SPEED = feature_index("speed", TEST_LANES)
+GAP = feature_index("gap", TEST_LANES)
+
+
+class SimpleDemos:
+    """Just what :func:`benchmark.protocols.reward_grid` reads: following states on lane 0."""
+
+    def __init__(self) -> None:
+        rng = np.random.default_rng(0)
+        self.meta = {"lane_ids": ["a_0", "a_1"]}
+        obs = np.zeros((50, TEST_LANES + N_FEATURES), dtype=np.float32)
+        obs[:, 0] = 1.0
+        obs[:, feature_index("signal", TEST_LANES)] = 1.0
+        obs[:, SPEED] = rng.uniform(0, 11, 50)
+        obs[:, GAP] = rng.uniform(2, 60, 50)
+        obs[:, feature_index("leader_speed", TEST_LANES)] = 8.0
+        self.obs = obs
 
 
 def synthetic_trajectory(speed_factor: float = 1.0, seed: int = 0) -> dict[str, np.ndarray]:
@@ -220,6 +240,47 @@ def test_reward_recovery_tasks_get_the_ground_truth(tmp_path: Path) -> None:
         made.figures[2].caption
     # No runs, no other figure; other protocols get none at all.
     assert F.task_figures("x", "trajectory", [], tmp_path / "x").figures == ()
+
+
+def test_reward_recovery_tasks_draw_each_learned_reward_beside_the_truth(tmp_path: Path) -> None:
+    from benchmark.protocols import reward_grid
+
+    demos = SimpleDemos()
+    runs = []
+    for method, rep, fn, rho in [("PS-AIRL", 1, lambda o: 3.0 * o[:, SPEED] - o[:, GAP], 0.4),
+                                 ("PS-AIRL", 0, lambda o: -o[:, GAP], 0.25),
+                                 ("DeepIRL", 0, lambda o: np.zeros(len(o)), float("nan")),
+                                 ("BC", 0, None, None)]:
+        folder = tmp_path / "runs" / method / f"rep{rep}"
+        (folder / "artifacts").mkdir(parents=True)
+        metrics = {"mean_reward": -0.2} | ({} if rho is None else {"reward_rank_correlation": rho})
+        (folder / "manifest.json").write_text(json.dumps(
+            {"method": method, "rep": rep, "status": "finished", "metrics": metrics}))
+        if fn is not None:
+            np.savez_compressed(folder / "artifacts" / "reward_grid.npz", **reward_grid(fn, demos))
+        runs.append(F.load_run(folder))
+    made = F.task_figures("r", "reward-recovery", runs, tmp_path / "out",
+                          method_order=("PS-AIRL", "DeepIRL", "BC"))
+    learned = [f for f in made.figures if f.key.startswith("reward_learned_")]
+    # One figure per reward-learning method (BC stores no grid), from its first rep.
+    assert [f.path for f in learned] == ["reward_learned_ps_airl.svg", "reward_learned_deepirl.svg"]
+    assert all((tmp_path / "out" / f.path).is_file() for f in learned)
+    cap = learned[0].caption
+    assert "(right; rep 0)" in cap and "0.25 (rep 0), 0.40 (rep 1)" in cap
+    assert "own colour scale" in cap
+    assert "not recorded" in learned[1].caption  # a constant learned reward has no rank order
+    # Same data, same bytes.
+    again = F.task_figures("r", "reward-recovery", runs, tmp_path / "again",
+                           method_order=("PS-AIRL", "DeepIRL", "BC"))
+    assert [(tmp_path / "again" / f.path).read_bytes() for f in again.figures] == \
+        [(tmp_path / "out" / f.path).read_bytes() for f in made.figures]
+    # A grid without a learned reward, or a broken one, is skipped with a note, not a crash.
+    with pytest.raises(ValueError, match="no 'learned'"):
+        F.learned_reward_figure({k: v for k, v in np.load(
+            runs[0].folder / "artifacts" / "reward_grid.npz").items() if k != "learned"}, "t")
+    (runs[2].folder / "artifacts" / "reward_grid.npz").write_bytes(b"not a zip")
+    made = F.task_figures("r", "reward-recovery", runs, tmp_path / "broken")
+    assert any("DeepIRL: learned-reward heatmap not drawn" in n for n in made.notes)
 
 
 # --------------------------------------------------------------------------------------------
