@@ -65,8 +65,8 @@ def train_reward_policy(scenario: Any, task: Any, horizon: float, dynamics: Any,
 
     The learned reward is a function of the state reached (as the true one), so both are used
     through the same ``reward_fn`` slot of the environment. The new policy keeps the action
-    parameterisation of ``init_policy`` (:data:`EXPERT_ACTION` if none), with the window of
-    ``dynamics`` if it uses window actions.
+    parameterisation of ``init_policy`` (:data:`EXPERT_ACTION` if none), with the window (or
+    acceleration interval) of ``dynamics`` if it uses window or acceleration actions.
     """
     from benchmark.env.core import TrafficSim
     from methods._learned import policy_env
@@ -81,8 +81,8 @@ def train_reward_policy(scenario: Any, task: Any, horizon: float, dynamics: Any,
             # A learned reward is a function of the state alone: it is not told about crossings.
             return np.asarray(learned_reward(next_obs), dtype=np.float32).reshape(-1)
         sim.reward_fn = env_reward
-    action = ("window" if init_policy is not None and init_policy.speed_window is not None
-              else EXPERT_ACTION)
+    window = None if init_policy is None else init_policy.speed_window
+    action = EXPERT_ACTION if init_policy is None else ("speed" if window is None else window.action)
     algo = _trpo(sim, dynamics, task.step_length, seed, action)
     if init_policy is not None:
         algo.policy.load_state_dict(init_policy.state_dict())

@@ -1,7 +1,7 @@
 """How the learned speed policies (BC, MA-GAIL, PS-AIRL, the reward-optimal expert) turn a
 Beta sample into a vehicle's next-step speed: the action parameterisation.
 
-Two choices, set per plugin by its ``action`` parameter:
+Three choices, set per plugin by its ``action`` parameter:
 
 * ``"speed"`` (the default) -- the action *is* the next-step speed, a Beta over ``[0, v_max]`` (the paper's
   wording). The environment then clips it to what the dynamics allow,
@@ -17,6 +17,14 @@ Two choices, set per plugin by its ``action`` parameter:
   is widened by ``margin`` on both sides, ``[-margin, 1 + margin]``, so those boundary actions
   are interior points with a finite density (actions beyond ``[0, 1]`` are clipped: the usual
   clipped-distribution treatment). The expert's speeds map to ``u`` through the same window.
+* ``"accel"`` -- the action ``u`` picks an *acceleration*: ``speed = v + (-decel + u (accel +
+  decel)) dt``, then clipped to ``[0, v_max]``. Unlike the window, the interval is not cut at
+  0 and v_max, so every ``u`` means the same acceleration from every speed: "cruise" is
+  ``u = decel / (accel + decel)`` whether the vehicle is at v_max or stopped, and a stopped
+  vehicle stays at exactly 0 for every braking ``u`` (a Beta sample over speeds or over the
+  window is never exactly 0, so a sampled policy cannot hold a stop: it creeps). The
+  discriminator and ``log pi`` see the *effective* ``u`` (the one that reproduces the speed
+  driven), so samples beyond what the speed range allows look like the boundary.
 
 Measured (hz3, 2026-12-12; ``python -m benchmark``-equivalent fits, one run each unless stated),
 the window does **not** help, so ``speed`` stays the default and ``window`` is an ablation:
@@ -28,7 +36,13 @@ the window does **not** help, so ``speed`` stays the default and ``window`` is a
   v_max (mean travel time 55 s), the discriminator wins either way (accuracy 0.82 / 0.97).
 * The reward-optimal expert at ``ci``: mean reward -0.142 against -0.115 (SUMO's IDM: -0.127).
 
-The window uses the dynamics the policy was *trained* under: a policy applied directly under
+Measured for ``"accel"`` (hz3, 30,000-step fits evaluated over 300 s, 2026-12-12): alone it
+does not stop the adversarial learners' racing (PS-AIRL 141 m / 30 violations, BC 133 m /
+25), but with the discriminator's gradient penalty (``disc_grad_penalty=1``) and a 20-epoch BC
+warm start MA-GAIL reaches 69-90 m with 2-9 violations over 3 seeds (with speed actions
+112 m / 16 on seed 0); see NOTES.md.
+
+The window (and the acceleration interval) uses the dynamics the policy was *trained* under: a policy applied directly under
 new dynamics (the dynamics-transfer "(D)" rows) keeps its own window, so it does not exploit
 abilities it never learned about; a policy retrained under new dynamics gets the new window.
 """
@@ -41,7 +55,7 @@ from typing import Any
 import numpy as np
 
 #: The parameterisations a plugin's ``action`` parameter may name.
-ACTIONS: tuple[str, ...] = ("window", "speed")
+ACTIONS: tuple[str, ...] = ("window", "speed", "accel")
 
 
 @dataclass(frozen=True)
@@ -55,6 +69,8 @@ class SpeedWindow:
         dt: Step length (s).
         v_max: Upper speed bound (m/s), as the ``speed`` parameterisation's.
         margin: Widening of the Beta's support beyond ``[0, 1]`` on each side.
+        clip_speed: True for ``"window"`` (the interval is cut at 0 and v_max), False for
+            ``"accel"`` (the interval of accelerations; the speed is clipped afterwards).
     """
 
     speed_index: int
@@ -63,6 +79,12 @@ class SpeedWindow:
     dt: float
     v_max: float
     margin: float = 0.05
+    clip_speed: bool = True
+
+    @property
+    def action(self) -> str:
+        """The parameterisation's name: ``"window"`` or ``"accel"``."""
+        return "window" if self.clip_speed else "accel"
 
     @property
     def low(self) -> float:
@@ -75,8 +97,11 @@ class SpeedWindow:
         return 1.0 + self.margin
 
     def bounds(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(lo, hi)`` feasible next-step speeds for raw observations ``[N, D]``."""
+        """``(lo, hi)``: the next-step speeds ``u = 0`` and ``u = 1`` drive from raw observations
+        ``[N, D]`` (for ``"accel"`` before the clip to ``[0, v_max]``)."""
         v = np.asarray(obs, dtype=np.float64).reshape(len(obs), -1)[:, self.speed_index]
+        if not self.clip_speed:
+            return v - self.decel * self.dt, v + self.accel * self.dt
         lo = np.maximum(v - self.decel * self.dt, 0.0)
         hi = np.maximum(np.minimum(v + self.accel * self.dt, self.v_max), lo)
         return lo, hi
@@ -84,7 +109,15 @@ class SpeedWindow:
     def to_speed(self, obs: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Next-step speeds (m/s) for policy actions ``u [N]``."""
         lo, hi = self.bounds(obs)
-        return lo + np.clip(np.asarray(u, dtype=np.float64).reshape(-1), 0.0, 1.0) * (hi - lo)
+        speed = lo + np.clip(np.asarray(u, dtype=np.float64).reshape(-1), 0.0, 1.0) * (hi - lo)
+        return speed if self.clip_speed else np.clip(speed, 0.0, self.v_max)
+
+    def effective(self, obs: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The action in ``[0, 1]`` that drives the same speed as ``u`` (what a discriminator
+        should see: actions that act alike must look alike)."""
+        if self.clip_speed:
+            return np.clip(np.asarray(u, dtype=np.float32), 0.0, 1.0).astype(np.float32)
+        return self.from_speed(obs, self.to_speed(obs, u))
 
     def from_speed(self, obs: np.ndarray, speed: np.ndarray) -> np.ndarray:
         """Policy actions in ``[0, 1]`` that reproduce ``speed`` (clipped to the window).
@@ -109,14 +142,16 @@ class SpeedWindow:
 
 
 def make_window(obs_dim: int, dynamics: Any, step_length: float, v_max: float,
-                margin: float = 0.05) -> SpeedWindow:
+                margin: float = 0.05, clip_speed: bool = True) -> SpeedWindow:
     """The window of a task's dynamics (``dynamics.accel``, ``dynamics.decel``) for an observation
-    of width ``obs_dim`` (the lane one-hot is the observation's first block)."""
+    of width ``obs_dim`` (the lane one-hot is the observation's first block); ``clip_speed``
+    False gives the ``"accel"`` interval."""
     from benchmark.env.core import N_FEATURES, feature_index
 
     return SpeedWindow(speed_index=feature_index("speed", obs_dim - N_FEATURES),
                        accel=float(dynamics.accel), decel=float(dynamics.decel),
-                       dt=float(step_length), v_max=float(v_max), margin=float(margin))
+                       dt=float(step_length), v_max=float(v_max), margin=float(margin),
+                       clip_speed=bool(clip_speed))
 
 
 def action_space(action: str, obs_dim: int, dynamics: Any, step_length: float,
@@ -126,7 +161,7 @@ def action_space(action: str, obs_dim: int, dynamics: Any, step_length: float,
     check_action(action)
     if action == "speed":
         return 0.0, float(v_max), None
-    window = make_window(obs_dim, dynamics, step_length, v_max)
+    window = make_window(obs_dim, dynamics, step_length, v_max, clip_speed=action == "window")
     return window.low, window.high, window
 
 

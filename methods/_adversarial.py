@@ -127,6 +127,9 @@ class AdversarialConfig:
     lr: float = 1e-3
     hidden: tuple[int, ...] = (32, 32)
     gamma: float = 0.99
+    grad_penalty: float = 0.0
+    """Weight of an R1 gradient penalty on expert transitions (0: none); see
+    :meth:`AdversarialTrainer._train_discriminator_torch`."""
 
 
 class AdversarialTrainer:
@@ -147,7 +150,7 @@ class AdversarialTrainer:
         self.std = Standardizer(expert.obs)
         self.low, self.high = algo.policy.low, algo.policy.high
         # Window actions beyond [0, 1] act as the boundary (see the module docstring).
-        self.clip = (0.0, 1.0) if algo.policy.speed_window is not None else None
+        self.window = algo.policy.speed_window
         self.opt = adam(disc.parameters(), lr=config.lr)
         self.iteration = 0
         # The rollout census (logged per iteration beside the expert's): a generator whose
@@ -165,16 +168,17 @@ class AdversarialTrainer:
                terminal: np.ndarray) -> tuple[torch.Tensor, ...]:
         z = self.std(torch.as_tensor(obs, dtype=torch.float32))
         zn = self.std(torch.as_tensor(next_obs, dtype=torch.float32))
-        act = self._effective(act)
+        act = self._effective(act, obs)
         a = torch.as_tensor((act - self.low) / (self.high - self.low))
         t = torch.as_tensor(np.asarray(terminal, dtype=np.float32))
         logp = torch.as_tensor(self.algo.log_prob(obs, act), dtype=torch.float32)
         return z, a, zn, t, logp
 
-    def _effective(self, act: np.ndarray) -> np.ndarray:
-        """The action as the environment applies it (window actions clipped to [0, 1])."""
+    def _effective(self, act: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        """The action as the environment applies it: window actions clipped to [0, 1],
+        acceleration actions to what the speed range allows (``SpeedWindow.effective``)."""
         act = np.asarray(act, dtype=np.float32)
-        return act if self.clip is None else np.clip(act, *self.clip).astype(np.float32)
+        return act if self.window is None else self.window.effective(obs, act)
 
     # -- the loop --------------------------------------------------------------------------------
 
@@ -183,7 +187,8 @@ class AdversarialTrainer:
         large expert minibatch; returns accuracies and loss."""
         n = len(ro)
         pol = self._batch(ro.obs, ro.actions, ro.next_obs, ro.terminated)
-        if _npmlp.ENABLED:
+        # The numpy mirror has no second derivatives: a gradient penalty trains in torch.
+        if _npmlp.ENABLED and not self.cfg.grad_penalty:
             disc_loss = self._train_discriminator_numpy(ro, pol)
         else:
             disc_loss = self._train_discriminator_torch(ro, pol)
@@ -223,9 +228,19 @@ class AdversarialTrainer:
         return float(losses.mean()) if losses.size else float("nan")
 
     def _train_discriminator_torch(self, ro: Any, pol: tuple[torch.Tensor, ...]) -> float:
-        """``disc_epochs`` epochs of torch autograd + Adam steps; returns the mean loss."""
+        """``disc_epochs`` epochs of torch autograd + Adam steps; returns the mean loss.
+
+        With ``grad_penalty`` > 0 the loss adds ``grad_penalty`` times the mean squared norm
+        of the logit's gradient with respect to the expert rows' inputs (observation, action,
+        next observation): the R1 penalty of Mescheder et al. (2018), used in GAIL by
+        Kostrikov et al. (2019, DAC) among others. A smooth discriminator cannot separate
+        the expert's two driving modes (cruising, stopped at a red) faster than the
+        generator learns the second one; without it both adversarial learners collapse
+        onto cruising (NOTES.md, the rollout census).
+        """
         n = len(ro)
         bs = self.cfg.batch_size
+        gp = float(self.cfg.grad_penalty)
         losses = []
         bce = nn.functional.binary_cross_entropy_with_logits
         for _ in range(self.cfg.disc_epochs):
@@ -241,9 +256,17 @@ class AdversarialTrainer:
             for s in range(0, n, bs):
                 idx = perm[s:s + bs]
                 b = len(idx)
-                out = self.disc.logit(*(x[torch.cat([idx, idx + n])] for x in joint))
+                rows = [x[torch.cat([idx, idx + n])] for x in joint]
+                if gp:  # inputs (z, a, z_next) as leaves, for the penalty's gradient
+                    rows[:3] = [x.detach().requires_grad_(True) for x in rows[:3]]
+                out = self.disc.logit(*rows)
                 lp, le = out[:b], out[b:]
                 loss = bce(le, torch.ones_like(le)) + bce(lp, torch.zeros_like(lp))
+                if gp:
+                    grads = torch.autograd.grad(le.sum(), rows[:3], create_graph=True,
+                                                allow_unused=True)
+                    sq = sum((g[b:] ** 2).sum() for g in grads if g is not None)
+                    loss = loss + gp * sq / b
                 self.opt.zero_grad()
                 loss.backward()
                 self.opt.step()
@@ -311,7 +334,7 @@ class AdversarialTrainer:
             return self.disc.reward(z).numpy()
         if act is None:
             act = self.algo.act(obs, deterministic=True)
-        a = torch.as_tensor((self._effective(act) - self.low) / (self.high - self.low))
+        a = torch.as_tensor((self._effective(act, obs) - self.low) / (self.high - self.low))
         return self.disc.logit(z, a, z, torch.zeros(len(z)), torch.zeros(len(z))).numpy()
 
 
@@ -359,7 +382,8 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
             disc = GAILDiscriminator(obs_dim, tuple(p.hidden))
     trainer = AdversarialTrainer(algo, disc, ExpertTransitions(demos, algo.policy),
                                  AdversarialConfig(p.disc_epochs, p.batch_size, p.lr,
-                                                   tuple(p.hidden), p.gamma), seed=ctx.seed)
+                                                   tuple(p.hidden), p.gamma,
+                                                   p.disc_grad_penalty), seed=ctx.seed)
     env = policy_env(algo.policy, ctx.make_env())
     try:
         steps = ctx.budget if p.train_steps <= 0 else min(p.train_steps, ctx.budget)

@@ -45,7 +45,7 @@ class BC(Method):
         hidden: tuple[int, ...] = (32, 32)
         """Hidden widths of the actor (paper: FC(32), FC(32))."""
         action: str = "speed"
-        """Action parameterisation (methods/_action.py): "speed" (default) or "window"."""
+        """Action parameterisation (methods/_action.py): "speed" (default), "window" or "accel"."""
         eval_mode: str = "mode"
         """How the policy acts in evaluation: "mode" (most likely action), "mean" or "sample"."""
 

@@ -64,14 +64,20 @@ class AdversarialParams:
     generator race; see NOTES.md for the cause found."""
     action: str = "speed"
     """Action parameterisation (methods/_action.py): "speed" (the next-step speed itself, the
-    paper's wording, clipped by the environment; default) or "window" (a point of the speeds
-    the dynamics allow from the current one; measured no better, see methods/_action.py)."""
+    paper's wording, clipped by the environment; default), "window" (a point of the speeds
+    the dynamics allow from the current one; measured no better) or "accel" (an
+    acceleration; a stopped vehicle can hold exactly 0)."""
     eval_mode: str = "mode"
     """How the policy acts in evaluation: "mode" (most likely action), "mean" or "sample"."""
     ent_coef: float = 0.0
     """Entropy bonus in the generator's TRPO surrogate (0: the paper's plain TRPO)."""
     max_concentration: float = 0.0
     """Cap on the generator Beta's alpha + beta (methods/_nets.py, BetaActor); 0: no cap."""
+    disc_grad_penalty: float = 0.0
+    """Weight of an R1 gradient penalty on the discriminator's expert inputs (0: the paper's
+    plain discriminator). Measured on hz3 (NOTES.md): 1.0 with action="accel" and
+    bc_epochs=20 keeps MA-GAIL from racing (69-90 m, 2-9 red-light violations over 3 seeds
+    at 30,000 steps, against 146 m / 29). Trains the discriminator in torch (~2x slower)."""
 
 
 class MAGAIL(Method):

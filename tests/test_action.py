@@ -56,8 +56,41 @@ def test_actions_beyond_the_window_act_as_its_boundary() -> None:
 
 
 def test_unknown_action_names_the_choices() -> None:
-    with pytest.raises(ValueError, match="window.*speed"):
-        check_action("accel")
+    with pytest.raises(ValueError, match="window.*speed.*accel"):
+        check_action("acceleration")
+
+
+def _accel() -> SpeedWindow:
+    return make_window(OBS_DIM, SimpleNamespace(accel=2.0, decel=4.0), 1.0, 11.0,
+                       clip_speed=False)
+
+
+def test_accel_actions_mean_the_same_acceleration_from_every_speed() -> None:
+    w = _accel()
+    assert (w.action, _window().action) == ("accel", "window")
+    obs = _obs(np.array([0.0, 3.0, 10.0, 11.0]))
+    lo, hi = w.bounds(obs)  # not cut at 0 and v_max
+    np.testing.assert_allclose(lo, [-4.0, -1.0, 6.0, 7.0])
+    np.testing.assert_allclose(hi, [2.0, 5.0, 12.0, 13.0])
+    cruise = 4.0 / 6.0
+    np.testing.assert_allclose(w.to_speed(obs, np.full(4, cruise)), [0.0, 3.0, 10.0, 11.0])
+    # The expert's stopped and cruising speeds are one interior action each, not a corner.
+    np.testing.assert_allclose(w.from_speed(obs, np.array([0.0, 3.0, 10.0, 11.0])),
+                               np.full(4, cruise), rtol=1e-6)
+    # A stopped vehicle stays at exactly 0 for every braking action; speeds stay in range.
+    stopped = _obs(np.zeros(5))
+    np.testing.assert_array_equal(w.to_speed(stopped, np.linspace(-0.05, cruise, 5)), 0.0)
+    np.testing.assert_allclose(w.to_speed(_obs(np.array([11.0])), np.array([1.05])), [11.0])
+    # What a discriminator sees: actions that drive the same speed look the same.
+    eff = w.effective(stopped, np.linspace(-0.05, cruise, 5))
+    np.testing.assert_allclose(eff, cruise, rtol=1e-6)
+    np.testing.assert_allclose(w.effective(_obs(np.array([5.0])), np.array([0.3])), [0.3],
+                               rtol=1e-6)
+    # The window's effective action is its plain clip, as before.
+    u = np.array([-0.05, 0.5, 1.05], dtype=np.float32)
+    np.testing.assert_array_equal(_window().effective(_obs(np.full(3, 5.0)), u),
+                                  np.clip(u, 0.0, 1.0))
+    assert SpeedWindow.from_dict(w.to_dict()) == w
 
 
 @pytest.mark.sumo
@@ -86,11 +119,12 @@ def test_window_env_drives_sumo_at_the_mapped_speeds(tiny_scenario) -> None:
 
 
 @pytest.mark.sumo
-@pytest.mark.parametrize("method", ["BC", "MA-GAIL"])
-def test_learners_with_window_actions_fit_drive_and_repeat(method: str, tiny_scenario,
-                                                           tmp_path: Path) -> None:
-    """A learner with action="window" fits on tiny, keeps every speed in its window, and the
-    same seed gives the same policy outputs."""
+@pytest.mark.parametrize("method,action", [("BC", "window"), ("MA-GAIL", "window"),
+                                           ("MA-GAIL", "accel")])
+def test_learners_with_window_actions_fit_drive_and_repeat(method: str, action: str,
+                                                           tiny_scenario, tmp_path: Path) -> None:
+    """A learner with action="window" (or "accel") fits on tiny, keeps every speed in what
+    the dynamics allow, and the same seed gives the same policy outputs."""
     import torch
 
     from benchmark.evaluate import demonstrations_for, task_route_file
@@ -109,7 +143,7 @@ def test_learners_with_window_actions_fit_drive_and_repeat(method: str, tiny_sce
         ctx = FitContext(task=task, profile_name="smoke", profile=prof, scenario=tiny_scenario,
                          demos=demos, expert_route_file=task_route_file(task, tiny_scenario),
                          seed=4, workdir=tmp_path)
-        m = cls(cls.make_params({"action": "window"}, profile="smoke"))
+        m = cls(cls.make_params({"action": action}, profile="smoke"))
         m.fit(ctx)
         m.save(tmp_path)
         saved = torch.load(tmp_path / "model.pt")
@@ -117,27 +151,30 @@ def test_learners_with_window_actions_fit_drive_and_repeat(method: str, tiny_sce
         pol = m.policy()
         speeds = pol.act(demos.obs, [""] * len(demos.obs))
         lo, hi = pol.policy.speed_window.bounds(demos.obs)
-        assert np.all(speeds >= lo - 1e-6) and np.all(speeds <= hi + 1e-6)
+        assert np.all(speeds >= np.maximum(lo, 0.0) - 1e-6)
+        assert np.all(speeds <= np.minimum(hi, float(demos.meta["v_max"])) + 1e-6)
         return speeds
 
     np.testing.assert_array_equal(fit(), fit())
 
 
 @pytest.mark.sumo
-def test_retraining_keeps_window_actions_with_the_new_dynamics(tiny_scenario) -> None:
-    """Dynamics transfer: a window policy retrained under 5/5 gets the 5/5 window; a policy
-    applied directly keeps its own (methods/_action.py)."""
+@pytest.mark.parametrize("action", ["window", "accel"])
+def test_retraining_keeps_window_actions_with_the_new_dynamics(action: str, tiny_scenario) -> None:
+    """Dynamics transfer: a window (or acceleration) policy retrained under 5/5 gets the 5/5
+    interval of the same kind; a policy applied directly keeps its own (methods/_action.py)."""
     from benchmark.protocols import train_reward_policy
     from benchmark.tasks import load_tasks
     from methods._learned import new_speed_policy
 
     task = load_tasks().get("tiny/dynamics-transfer-v0")
     sim = TrafficSim(tiny_scenario, seed=0, horizon=1.0)
-    init = new_speed_policy(sim.obs_dim, sim.action_high, action="window",
+    init = new_speed_policy(sim.obs_dim, sim.action_high, action=action,
                             dynamics=task.dynamics, step_length=task.step_length)
     algo = train_reward_policy(tiny_scenario, task, 30.0, task.transfer_dynamics, steps=20,
                                seed=1, init_policy=init)
     w = algo.policy.speed_window
+    assert w.action == action
     assert (w.accel, w.decel) == (task.transfer_dynamics.accel, task.transfer_dynamics.decel)
     assert (init.speed_window.accel, init.speed_window.decel) == (task.dynamics.accel,
                                                                   task.dynamics.decel)

@@ -371,3 +371,45 @@ def test_train_discriminator_numpy_and_torch_paths_agree(kind: str, monkeypatch:
         np.testing.assert_allclose(pn.detach().numpy(), pt.detach().numpy(), atol=1e-4)
     assert tt.rng.bit_generator.state == tn.rng.bit_generator.state
     assert float(tn.opt.state[next(tn.disc.parameters())]["step"]) == 2 * 5 * 6  # 2 calls x 5 epochs x 6 batches
+
+
+@pytest.mark.parametrize("kind", ["gail", "airl"])
+def test_gradient_penalty_smooths_the_discriminator_on_expert_inputs(kind: str) -> None:
+    """disc_grad_penalty: trains in torch (whatever _npmlp.ENABLED says) and leaves a
+    discriminator whose logit changes less with the expert rows' inputs."""
+    rng = np.random.default_rng(21)
+    n_exp = 2000
+    eobs = rng.normal(0.5, 1.0, size=(n_exp, OBS_DIM)).astype(np.float32)
+    demos = SimpleNamespace(transitions=lambda: {
+        "obs": eobs, "action": rng.uniform(0, 10, n_exp).astype(np.float32),
+        "next_obs": eobs + 0.1, "terminal": np.zeros(n_exp, bool),
+        "truncated": np.zeros(n_exp, bool)})
+    expert = ExpertTransitions(demos)
+    ro = _rollout(np.random.default_rng(22), 400)
+
+    def trained(penalty: float) -> tuple[AdversarialTrainer, dict[str, float]]:
+        algo = PSTRPO(OBS_DIM, 0.0, 10.0, PSTRPOConfig(seed=2))
+        algo.policy.norm.update(ro.obs)
+        torch.manual_seed(3)
+        disc = AIRLDiscriminator(OBS_DIM, HIDDEN, 0.99) if kind == "airl" else GAILDiscriminator(OBS_DIM, HIDDEN)
+        tr = AdversarialTrainer(algo, disc, expert, AdversarialConfig(grad_penalty=penalty), seed=4)
+        d = {}
+        for _ in range(4):
+            d = tr.train_discriminator(ro)
+        return tr, d
+
+    def input_grad_norm(tr: AdversarialTrainer) -> float:
+        e = expert.sample(500, np.random.default_rng(5))
+        xs = list(tr._batch(e["obs"], e["act"], e["next_obs"], e["terminal"]))
+        xs[:3] = [x.requires_grad_(True) for x in xs[:3]]
+        g = torch.autograd.grad(tr.disc.logit(*xs).sum(), xs[:3], allow_unused=True)
+        return float(sum((x ** 2).sum() for x in g if x is not None) / 500)
+
+    plain, _ = trained(0.0)
+    smooth, d = trained(10.0)
+    assert np.isfinite(d["disc_loss"])
+    assert input_grad_norm(smooth) < 0.5 * input_grad_norm(plain)
+    again, d2 = trained(10.0)
+    assert d2 == d  # same seed, same discriminator
+    for pa, pb in zip(smooth.disc.parameters(), again.disc.parameters(), strict=True):
+        assert torch.equal(pa, pb)
