@@ -176,16 +176,23 @@ def test_class_attributes(name: str) -> None:
 
 
 def _field_docs(params: type) -> tuple[str, set[str]]:
-    """(class docstring, names of fields followed by an attribute docstring) from the source."""
-    tree = ast.parse(textwrap.dedent(inspect.getsource(params)))
-    node = next(n for n in tree.body if isinstance(n, ast.ClassDef))
-    documented = set()
-    for prev, nxt in zip(node.body, node.body[1:], strict=False):
-        if (isinstance(prev, ast.AnnAssign) and isinstance(prev.target, ast.Name)
-                and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant)
-                and isinstance(nxt.value.value, str) and nxt.value.value.strip()):
-            documented.add(prev.target.id)
-    return ast.get_docstring(node) or "", documented
+    """(class docstring, names of fields followed by an attribute docstring) from the source;
+    a field documented in a dataclass base (a variant plugin's Params subclass) counts."""
+    documented: set[str] = set()
+    doc = ""
+    for klass in params.__mro__:
+        if not dataclasses.is_dataclass(klass):
+            continue
+        tree = ast.parse(textwrap.dedent(inspect.getsource(klass)))
+        node = next(n for n in tree.body if isinstance(n, ast.ClassDef))
+        for prev, nxt in zip(node.body, node.body[1:], strict=False):
+            if (isinstance(prev, ast.AnnAssign) and isinstance(prev.target, ast.Name)
+                    and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant)
+                    and isinstance(nxt.value.value, str) and nxt.value.value.strip()):
+                documented.add(prev.target.id)
+        if klass is params:
+            doc = ast.get_docstring(node) or ""
+    return doc, documented
 
 
 @pytest.mark.parametrize("name", PLUGIN_NAMES)
