@@ -52,7 +52,6 @@ from methods._learned import ExpertTransitions
 from methods._nets import adam, mlp
 from methods._ps_trpo import PSTRPO
 
-
 #: A vehicle slower than this counts as stopped in the rollout census (SUMO's own threshold
 #: for a halting vehicle).
 HALTING_SPEED = 0.1

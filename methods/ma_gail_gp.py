@@ -1,4 +1,4 @@
-"""MA-GAIL-GP: MA-GAIL with the settings that stop its racing on HZ-3 (not the paper's).
+"""MA-GAIL-GP: MA-GAIL with the settings that stop its racing in 300 s HZ-3 fits (not the paper's).
 
 The method is MA-GAIL's (``methods/ma_gail.py``); only three defaults differ, each an
 option of the shared adversarial core, chosen from the ablations in NOTES.md:
@@ -13,8 +13,9 @@ option of the shared adversarial core, chosen from the ablations in NOTES.md:
 
 Measured (hz3, 30,000-step fits evaluated over 300 s, seeds 0-2): 90 / 88 / 69 m position
 RMSE and 8 / 2 / 9 red-light violations, against MA-GAIL's 146 m / 29; more collisions
-(19-41). Unlisted, so default sweeps and the paper tables keep the paper's MA-GAIL; run it
-by name::
+(19-41). At the paper profile (500k steps, 3600 s) it does not hold: 181 / 154 m, 566 / 267
+violations, 99 / 498 collisions on seeds 0 / 1 (MA-GAIL: 197 / 194 m). Unlisted, so default
+sweeps and the paper tables keep the paper's MA-GAIL; run it by name::
 
     python -m benchmark run --profile ci --tasks hz3/trajectory-v0 --methods MA-GAIL-GP
 """
@@ -23,7 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from methods.ma_gail import ZHENG_2020, AdversarialParams, MAGAIL
+from methods.ma_gail import MAGAIL, ZHENG_2020, AdversarialParams
 
 
 @dataclass
