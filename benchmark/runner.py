@@ -939,18 +939,17 @@ def prepare_task(tasks_path: str, task_id: str, profile: str, demo_seed: int) ->
         from benchmark.scenario import build
         from benchmark.tasks import load_tasks
 
-        # One torch thread, as in the runs (run_one): the reward-optimal expert's training
-        # (PS-TRPO, 32x32 networks) is all small ops, where extra intra-op threads only
-        # contend with the other workers, and torch's float results depend on the thread
-        # count (measured: the same ci expert scored -0.138 with 1 thread, -0.118 with 2),
-        # so the cached expert would depend on the machine's core count.
-        try:
+        task = load_tasks(tasks_path).get(task_id)
+        if task.expert == "reward-optimal":
+            # One torch thread, as in the runs (run_one): the reward-optimal expert's
+            # training (PS-TRPO, 32x32 networks) is all small ops, where extra intra-op
+            # threads only contend with the other workers, and torch's float results depend
+            # on the thread count (measured: the same ci expert scored -0.138 with 1 thread,
+            # -0.118 with 2), so the cached expert would depend on the core count. Other
+            # tasks never import torch here: it would add seconds to every prepare.
             import torch
 
             torch.set_num_threads(1)
-        except ImportError:
-            pass
-        task = load_tasks(tasks_path).get(task_id)
         prof = task.profile(profile)
         scenario = build(task.dataset)
         demonstrations_for(task, prof.horizon, demo_seed, scenario=scenario)
@@ -971,9 +970,14 @@ def prepare_tasks(specs: list[RunSpec], *, jobs: int = 1,
     out: dict[str, str] = {}
     if not keys:
         return out
+    from benchmark.backends import _exit_with_parent
+
     ctx = mp.get_context("spawn")
+    # Prepare workers die with the runner, as run workers do: one left behind would go on
+    # writing a task's cache after the runner was killed.
     with cf.ProcessPoolExecutor(max_workers=min(jobs, len(keys)), mp_context=ctx,
-                                max_tasks_per_child=1) as pool:
+                                max_tasks_per_child=1, initializer=_exit_with_parent,
+                                initargs=(os.getpid(),)) as pool:
         futs = {pool.submit(prepare_task, *k): k for k in keys}
         for fut in cf.as_completed(futs):
             k = futs[fut]
