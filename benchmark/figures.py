@@ -462,19 +462,27 @@ def reward_heatmap(fn: RewardFn, speeds: np.ndarray, gaps: np.ndarray, title: st
                          f"([len(speeds), len(gaps)])")
     if not np.isfinite(z).all():
         raise ValueError("reward_heatmap(): fn returned NaN or inf")
-    dv = (speeds[-1] - speeds[0]) / max(len(speeds) - 1, 1) / 2.0
-    dg = (gaps[-1] - gaps[0]) / max(len(gaps) - 1, 1) / 2.0
     with style():
         fig = new_figure(4.6, 3.2)
-        ax = fig.subplots()
-        ax.grid(False)
-        im = ax.imshow(z, origin="lower", aspect="auto", vmin=vmin, vmax=vmax,
-                       extent=(gaps[0] - dg, gaps[-1] + dg, speeds[0] - dv, speeds[-1] + dv))
-        fig.colorbar(im, ax=ax, label=label)
-        ax.set_xlabel("gap to obstacle (m)")
-        ax.set_ylabel("speed (m/s)")
-        ax.set_title(title)
+        _heatmap_panel(fig, fig.subplots(), z, speeds, gaps, title=title, label=label,
+                       xlabel="gap to obstacle (m)", vmin=vmin, vmax=vmax)
     return fig
+
+
+def _heatmap_panel(fig: Figure, ax: Any, z: np.ndarray, speeds: np.ndarray, gaps: np.ndarray,
+                   *, title: str, label: str, xlabel: str, vmin: float | None = None,
+                   vmax: float | None = None) -> None:
+    """Draw ``z [len(speeds), len(gaps)]`` on ``ax``, cells centred on the grid points, with
+    its colour bar (one panel of :func:`reward_heatmap` or :func:`learned_reward_figure`)."""
+    dv = (speeds[-1] - speeds[0]) / max(len(speeds) - 1, 1) / 2.0
+    dg = (gaps[-1] - gaps[0]) / max(len(gaps) - 1, 1) / 2.0
+    ax.grid(False)
+    im = ax.imshow(z, origin="lower", aspect="auto", vmin=vmin, vmax=vmax,
+                   extent=(gaps[0] - dg, gaps[-1] + dg, speeds[0] - dv, speeds[-1] + dv))
+    fig.colorbar(im, ax=ax, label=label)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("speed (m/s)")
+    ax.set_title(title)
 
 
 def learned_reward_figure(grid: Mapping[str, np.ndarray], title: str) -> Figure:
@@ -504,19 +512,11 @@ def learned_reward_figure(grid: Mapping[str, np.ndarray], title: str) -> Figure:
                              f"{(len(speeds), len(gaps))}")
         if not np.isfinite(z).all():
             raise ValueError(f"learned_reward_figure(): {name} holds NaN or inf")
-    dv = (speeds[-1] - speeds[0]) / max(len(speeds) - 1, 1) / 2.0
-    dg = (gaps[-1] - gaps[0]) / max(len(gaps) - 1, 1) / 2.0
     with style():
         fig = new_figure(8.4, 3.2)
-        axes = fig.subplots(1, 2)
-        for ax, (name, z) in zip(axes, panels, strict=True):
-            ax.grid(False)
-            im = ax.imshow(z, origin="lower", aspect="auto",
-                           extent=(gaps[0] - dg, gaps[-1] + dg, speeds[0] - dv, speeds[-1] + dv))
-            fig.colorbar(im, ax=ax, label="reward" if name == "ground truth" else "learned reward")
-            ax.set_xlabel("gap to leader (m)")
-            ax.set_ylabel("speed (m/s)")
-            ax.set_title(name)
+        for ax, (name, z) in zip(fig.subplots(1, 2), panels, strict=True):
+            _heatmap_panel(fig, ax, z, speeds, gaps, title=name, xlabel="gap to leader (m)",
+                           label="reward" if name == "ground truth" else "learned reward")
         fig.suptitle(title)
     return fig
 

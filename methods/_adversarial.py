@@ -148,7 +148,7 @@ class AdversarialTrainer:
         self.rng = np.random.default_rng(seed)
         self.std = Standardizer(expert.obs)
         self.low, self.high = algo.policy.low, algo.policy.high
-        # Window actions beyond [0, 1] act as the boundary (see the module docstring).
+        # Window and acceleration actions are seen as the speed they drive (_effective).
         self.window = algo.policy.speed_window
         self.opt = adam(disc.parameters(), lr=config.lr)
         self.iteration = 0
