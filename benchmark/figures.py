@@ -58,8 +58,8 @@ CASE_STUDY_VEHICLES: tuple[int, ...] = (20, 40, 60, 80, 100)
 #: Speeds (m/s) of the reward heatmaps: 0 to the paper's v_max = 11 m/s in 0.25 m/s steps.
 DEFAULT_SPEEDS: np.ndarray = np.linspace(0.0, 11.0, 45)
 
-#: Gaps (m) of the reward heatmaps: 0 to 60 m in 0.5 m steps, past g_min = 25 m and past the
-#: 47 m at which v_des reaches v_max behind a stopped obstacle.
+#: Gaps (m) of the reward heatmaps: 0 to 60 m in 0.5 m steps, past g_min = 25 m (the safe gap
+#: at v_max) and past the 47 m at which v_des reaches v_max behind a leader at v_max.
 DEFAULT_GAPS: np.ndarray = np.linspace(0.0, 60.0, 121)
 
 #: Obstacle speeds (m/s) of the ground-truth heatmaps: 0 (a stopped leader or a red/yellow
@@ -761,7 +761,8 @@ def _ground_truth_svgs() -> tuple[tuple[str, str, str, str, bytes], ...]:
                 detail = (f"behind a leader at v_l = {v_l:g} m/s"
                           + (" (stopped)" if v_l == 0 else " (the speed limit)"))
             caption = ("The hand-crafted reward (benchmark.reward; lambda = 1, v_max = 11 m/s, "
-                       f"g_min = 25 m) over gap and speed, {detail}. Learned rewards of the "
+                       "g_min = 25 m, safe gap 3 m + 2 s x speed) over gap and speed, "
+                       f"{detail}. Learned rewards of the "
                        "reward-recovery protocol are drawn on the same axes.")
             out.append((name, f"reward_truth_{tag}", f"Ground-truth reward ({what})",
                         caption, data))
@@ -839,9 +840,12 @@ def expert_quality_notes(runs: Sequence[StoredRun]) -> list[str]:
         verdict = ("better than SUMO's IDM" if info.get("better_than_sumo") else
                    "NOT better than SUMO's IDM: read the Expert row as a weak reference, "
                    "not an upper bound")
+        greedy = info.get("greedy_mean_reward")
+        prior = (f", {float(greedy):.3f} for its greedy prior alone"
+                 if isinstance(greedy, (int, float)) else "")
         line = (f"Reward-optimal expert (seed {info.get('seed')}, {info.get('episodes')} PS-TRPO "
                 f"episodes after a BC warm start on IDM): mean reward {mine:.3f} vs {sumo:.3f} "
-                f"for SUMO's IDM under the same reward, {verdict}; "
+                f"for SUMO's IDM under the same reward{prior}, {verdict}; "
                 f"{info.get('red_light_violations', float('nan')):g} red-light violations and "
                 f"{info.get('collisions', float('nan')):g} collisions in its check run.")
         seen.setdefault(str(info.get("seed")), line)

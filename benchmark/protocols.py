@@ -2,13 +2,15 @@
 
 **Reward-optimal expert.** As in the paper, the expert of these tasks is a policy trained on
 the hand-crafted reward (:mod:`benchmark.reward`) with parameter-sharing TRPO under the
-training dynamics (accel 2 / decel 4 m/s^2), one per dataset and horizon. Training starts from
-a behavioural-cloning fit of the IDM expert's demonstrations (a sensible driver to improve on:
-from scratch, TRPO needs far more simulation than any profile affords) and then runs
-``EXPERT_EPISODES`` episodes of TRPO on the true reward. Its demonstrations (driven by the
-policy's mode) are cached like every other demonstration set, keyed by scenario, horizon, seed
-and code. Its quality is checked and recorded: the mean reward it reaches, beside that of SUMO's
-own IDM driver scored by the same reward.
+training dynamics (accel 2 / decel 4 m/s^2), one per dataset and horizon. Its actions are a
+correction of at most ``RESIDUAL_RADIUS`` m/s to the reward's one-step greedy speed
+(:class:`ResidualWindow`: why, there); training fits SUMO's IDM inside that residual by
+behavioural cloning (``EXPERT_BC_EPOCHS``), then runs ``EXPERT_EPISODES`` episodes of TRPO on
+the true reward, with exits bootstrapped (``TERMINAL_VALUE``: the metric is a time average, so
+leaving the network early must not pay). Its demonstrations (driven by the policy's mode) are
+cached like every other demonstration set, keyed by scenario, horizon, seed and code. Its
+quality is checked and recorded: the mean reward it reaches, beside that of SUMO's own IDM
+driver and of the greedy prior alone, scored by the same reward.
 
 **Reward recovery** (``reward-recovery``): a method learns from the expert's demonstrations;
 its policy is scored by the mean hand-crafted reward r-bar (per vehicle averaged over its time
@@ -30,28 +32,152 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from benchmark.reward import HandcraftedReward, handcrafted_reward, mean_reward
+from methods._action import SpeedWindow
+
+from benchmark.reward import HandcraftedReward, desired, handcrafted_reward, mean_reward, obstacle
 
 #: Episodes of TRPO on the true reward when training the reward-optimal expert.
 EXPERT_EPISODES = 20
-#: Behavioural-cloning epochs of the expert's warm start.
-EXPERT_BC_EPOCHS = 10
-#: The expert policy's action parameterisation (``methods/_action.py``).
-EXPERT_ACTION = "speed"
+#: Behavioural-cloning epochs of the expert's warm start (a fit of IDM inside the residual).
+EXPERT_BC_EPOCHS = 30
+#: The expert policy's action parameterisation: ``"residual"`` (:class:`ResidualWindow`) or one
+#: of ``methods/_action.py``'s.
+EXPERT_ACTION = "residual"
+#: PS-TRPO's value after a vehicle leaves the network when training on a reward (the expert,
+#: and every dynamics-transfer retraining): see :func:`train_reward_policy`.
+TERMINAL_VALUE = "bootstrap"
+#: Half-width (m/s) of the expert's residual interval around the reward's greedy speed.
+RESIDUAL_RADIUS = 4.0
+
+
+@dataclass(frozen=True)
+class ResidualWindow(SpeedWindow):
+    """The expert's action: a correction of at most ``radius`` m/s to the reward's greedy speed.
+
+    The greedy speed is the hand-crafted reward's ``v_des`` clipped to what the dynamics allow
+    from the vehicle's speed: the one-step maximiser of the reward, a driver that stops at
+    every red (0 violations, 0 collisions on HZ-3 over 300 s). A Beta policy that has to find
+    that behaviour by itself does not: PS-TRPO on the true reward, from a fresh policy or from
+    a behavioural-cloning fit of SUMO's IDM, converges to cruising at v_max through red lights
+    (~30 violations in 300 s on HZ-3, flat over 300 episodes; NOTES.md), because a Beta sample
+    is never exactly a stop and the crossing penalty is rare. So, as residual policy learning
+    does (Silver et al. 2018, Johannink et al. 2019), the policy learns a correction to a
+    controller that is already sound: ``u`` in ``[0, 1]`` picks a speed in ``[greedy - radius,
+    greedy + radius]``, clipped to the feasible window; ``u = 0.5`` (the mode of the initial
+    policy, whose output layer starts at zero) is the greedy speed itself. PS-TRPO then
+    improves on the greedy driver where looking ahead pays (braking earlier for a queue,
+    keeping a longer headway). The prior reads only the observation, as the policy does.
+
+    Measured on HZ-3 at ``ci`` (300 s, seed 12345, 2026-12-12; mean reward / red-light
+    violations / collisions of the check run): the greedy prior alone -0.012 / 0 / 0; SUMO's
+    IDM -0.007 / 0 / 0; the recipe above (radius 4, 30 BC epochs, 20 episodes) -0.009 / 0 / 2;
+    the same from a plain Beta over speeds (the previous recipe) -0.13 / 29 / 1, and 300
+    episodes do not change it (-0.115 / 29). TRPO on the residual without the BC fit ends
+    near the prior (-0.016 to -0.024 after 20-100 episodes); the BC fit without TRPO runs reds
+    (9-15), which the 20 episodes of TRPO then remove. So at ``ci`` the expert stops at every
+    red but does not beat IDM, whose car following the safe-gap reward all but describes.
+
+    Attributes:
+        n_lanes: Width of the observation's lane one-hot (to read its features).
+        radius: Half-width of the correction (m/s).
+    """
+
+    n_lanes: int = 0
+    radius: float = 4.0
+
+    @property
+    def action(self) -> str:
+        """The parameterisation's name."""
+        return "residual"
+
+    def feasible(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The speeds the dynamics allow next step from each vehicle's speed."""
+        v = np.asarray(obs, dtype=np.float64).reshape(len(obs), -1)[:, self.speed_index]
+        lo = np.maximum(v - self.decel * self.dt, 0.0)
+        return lo, np.maximum(np.minimum(v + self.accel * self.dt, self.v_max), lo)
+
+    def greedy(self, obs: np.ndarray) -> np.ndarray:
+        """The reward's desired speed, clipped to the feasible window."""
+        if len(obs) == 0:
+            return np.zeros(0)
+        o = np.asarray(obs).reshape(len(obs), -1)
+        v_des, _ = desired(*obstacle(o, self.n_lanes))
+        lo, hi = self.feasible(o)
+        return np.clip(v_des, lo, hi)
+
+    def bounds(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(greedy - radius, greedy + radius)``: the speeds ``u = 0`` and ``u = 1`` ask for."""
+        c = self.greedy(obs)
+        return c - self.radius, c + self.radius
+
+    def to_speed(self, obs: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Next-step speeds for actions ``u``: the asked-for speed within the feasible window."""
+        lo, hi = self.bounds(obs)
+        s = lo + np.clip(np.asarray(u, dtype=np.float64).reshape(-1), 0.0, 1.0) * (hi - lo)
+        f_lo, f_hi = self.feasible(obs)
+        return np.clip(s, f_lo, f_hi)
+
+    def effective(self, obs: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The action in ``[0, 1]`` that drives the same speed as ``u``."""
+        return self.from_speed(obs, self.to_speed(obs, u))
+
+
+class _GreedyPolicy:
+    """The residual's prior alone (``u = 0.5`` everywhere): recorded beside the expert."""
+
+    def __init__(self, window: Any) -> None:
+        self.window = window
+
+    def act(self, obs: np.ndarray, ids: list[str]) -> np.ndarray:
+        """The greedy speeds."""
+        return self.window.greedy(obs)
+
+
+def _action_space(action: str, obs_dim: int, dynamics: Any, step_length: float, v_max: float
+                  ) -> tuple[float, float, SpeedWindow | None]:
+    """``methods._action.action_space`` plus the expert's ``"residual"`` parameterisation."""
+    from benchmark.env.core import N_FEATURES
+    from methods._action import action_space, make_window
+
+    if action != "residual":
+        return action_space(action, obs_dim, dynamics, step_length, v_max)
+    w = make_window(obs_dim, dynamics, step_length, v_max, clip_speed=False)
+    window = ResidualWindow(**{**w.to_dict(), "n_lanes": obs_dim - N_FEATURES,
+                               "radius": RESIDUAL_RADIUS})
+    return window.low, window.high, window
+
+
+def _expert_policy(obs_dim: int, v_max: float, action: str, dynamics: Any,
+                   step_length: float) -> Any:
+    """A fresh expert policy; with residual actions its mode starts at the greedy speed."""
+    import torch
+
+    from methods._nets import BetaPolicy
+
+    low, high, window = _action_space(action, obs_dim, dynamics, step_length, v_max)
+    pol = BetaPolicy(obs_dim, low, high)
+    pol.speed_window = window
+    if action == "residual":
+        last = [m for m in pol.actor.modules() if isinstance(m, torch.nn.Linear)][-1]
+        with torch.no_grad():  # alpha = beta everywhere: the mode is u = 0.5, the greedy speed
+            last.weight.zero_()
+            last.bias.zero_()
+    return pol
 
 
 def _trpo(sim: Any, dynamics: Any, step_length: float, seed: int, action: str) -> Any:
     """PS-TRPO for ``sim`` whose policy's actions are ``action`` under ``dynamics``."""
-    from methods._action import action_space
     from methods._ps_trpo import PSTRPO, PSTRPOConfig
 
-    low, high, window = action_space(action, sim.obs_dim, dynamics, step_length, sim.action_high)
-    algo = PSTRPO(sim.obs_dim, low, high, PSTRPOConfig(seed=seed % (2**31)))
+    low, high, window = _action_space(action, sim.obs_dim, dynamics, step_length, sim.action_high)
+    algo = PSTRPO(sim.obs_dim, low, high, PSTRPOConfig(seed=seed % (2**31),
+                                                       terminal_value=TERMINAL_VALUE))
     algo.policy.speed_window = window
     return algo
 
@@ -190,7 +316,7 @@ def learned_expert(task: Any, horizon: float, seed: int, *, scenario: Any,
     from benchmark.plugins import SumoModel
     from benchmark.scenario import CACHE_ROOT
     from benchmark.versioning import EVAL_CODE, code_hash, methods_code_hash
-    from methods._learned import BetaSpeedPolicy, fit_bc, new_speed_policy, policy_actions
+    from methods._learned import BetaSpeedPolicy, fit_bc, policy_actions
 
     # Keyed on the harness code and on the shared learner code it trains with.
     key = (f"{task.dataset}-{scenario.key}-h{horizon:g}-s{seed}-e{EXPERT_EPISODES}"
@@ -201,8 +327,8 @@ def learned_expert(task: Any, horizon: float, seed: int, *, scenario: Any,
     if info_path.is_file():
         info = json.loads(info_path.read_text())
         state = torch.load(folder / "policy.pt")
-        pol = new_speed_policy(info["obs_dim"], info["v_max"], action=info["action"],
-                               dynamics=task.dynamics, step_length=task.step_length)
+        pol = _expert_policy(info["obs_dim"], info["v_max"], info["action"], task.dynamics,
+                             task.step_length)
         pol.load_state_dict(state)
         return pol, info
     t0 = time.perf_counter()
@@ -212,8 +338,8 @@ def learned_expert(task: Any, horizon: float, seed: int, *, scenario: Any,
     v_max = float(idm.meta["v_max"])
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        pol = new_speed_policy(idm.obs.shape[1], v_max, action=EXPERT_ACTION,
-                               dynamics=task.dynamics, step_length=task.step_length)
+        pol = _expert_policy(idm.obs.shape[1], v_max, EXPERT_ACTION, task.dynamics,
+                             task.step_length)
     fit_bc(pol, idm.obs, policy_actions(pol, idm.obs, idm.action), epochs=EXPERT_BC_EPOCHS,
            batch_size=64, lr=1e-3, rng=np.random.default_rng(seed))
     steps = EXPERT_EPISODES * int(round(horizon / task.step_length))
@@ -224,13 +350,18 @@ def learned_expert(task: Any, horizon: float, seed: int, *, scenario: Any,
                               scenario=scenario)
     from benchmark.evaluate import task_route_file
 
+    greedy_q = evaluate_reward(task, horizon, _GreedyPolicy(_action_space(
+        "residual", int(idm.obs.shape[1]), task.dynamics, task.step_length, v_max)[2]), seed + 1,
+                               task.dynamics, scenario=scenario)
     idm_q = evaluate_reward(idm_task, horizon,
                             SumoModel("IDM", route_file=task_route_file(idm_task, scenario)),
                             seed + 1, task.dynamics, scenario=scenario)
     info = {"obs_dim": int(idm.obs.shape[1]), "v_max": v_max, "horizon": horizon, "seed": seed,
             "episodes": EXPERT_EPISODES, "bc_epochs": EXPERT_BC_EPOCHS, "train_steps": steps,
-            "action": EXPERT_ACTION,
+            "action": EXPERT_ACTION, "terminal_value": TERMINAL_VALUE,
             "mean_reward": quality["mean_reward"], "sumo_idm_mean_reward": idm_q["mean_reward"],
+            "greedy_mean_reward": greedy_q["mean_reward"],
+            "greedy_red_light_violations": greedy_q["red_light_violations"],
             "better_than_sumo": bool(quality["mean_reward"] > idm_q["mean_reward"]),
             "collisions": quality["collisions"],
             "red_light_violations": quality["red_light_violations"],

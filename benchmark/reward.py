@@ -8,18 +8,23 @@ the preceding vehicle or to a red signal. The paper's figure that defines ``v_de
 desires to keep a speed as high as the max speed when possible, and to decelerate to a safe
 speed if it is too close to a preceding vehicle or a red traffic signal. In addition, the
 vehicle aims to maintain a gap from the preceding vehicle larger or equal to the minimum
-gap"):
+gap") and from the figure's caption, whose inputs are the vehicle's own speed ``v``, the
+leader's ``v_l``, ``v_max``, ``g_min`` and ``g``:
 
-* **Behind a leader** (speed ``v_l``, gap ``g``): ``g_des = max(g, g_min)``, no gap penalty at
-  or beyond the minimum gap and a quadratic one inside it; ``v_des = clip(v_l + (g - g_min) /
-  tau_h, 0, v_max)`` with ``tau_h = 2 s``, the speed that closes (or opens) the gap to
-  ``g_min`` in ``tau_h``.
+* **The safe gap grows with speed** (a time headway, as in every car-following model):
+  ``g_safe(v) = S0 + tau_h * v`` with ``tau_h = 2 s`` and the standstill gap ``S0 = g_min -
+  tau_h * v_max = 3 m``, so that ``g_safe(v_max) = g_min``: the paper's "given minimum gap" is
+  the safe gap at the speed limit.
+* **Behind a leader** (speed ``v_l``, gap ``g``): ``g_des = max(g, g_safe(v))``, no gap penalty
+  at or beyond the safe gap for the vehicle's own speed and a quadratic one inside it;
+  ``v_des = clip(v_l + (g - g_safe(v_l)) / tau_h, 0, v_max)``, the speed that closes (or opens)
+  the gap to the leader's safe gap in ``tau_h`` (it simplifies to Newell's ``(g - S0) /
+  tau_h``). Steady following at the safe headway, at any speed and standing in a queue
+  included, is reward 0.
 * **Before a red or yellow signal** nearer than the leader: the obstacle is the stop line
   minus a stopping margin of ``STOP_MARGIN`` = 2 m, at gap ``g_s``. ``v_des = clip(g_s / tau_h,
   0, v_max)`` (slow down to stop at the line) and **no gap term**: the text asks for the
-  minimum gap from the *preceding vehicle* only. (Our first reconstruction applied ``g_min``
-  to signals too; then every vehicle waiting at a red paid -1 per second, and the
-  reward-optimal policy learned to drive through reds: 28 violations on HZ-3 at ``ci``.)
+  minimum gap from the *preceding vehicle* only.
 * **Running a red light** (crossing a stop line whose link is red during the step, as the
   environment counts it: ``StepBatch.ran_red``) costs a one-off ``RED_LIGHT_PENALTY`` = 10.
   A state-only reward cannot see a crossing (right after it the vehicle is on the junction
@@ -29,6 +34,19 @@ gap"):
   ground truth, not something methods are told.
 
 With nothing within reach, ``v_des = v_max`` and the reward is 0 at ``v = v_max``.
+
+Why not the constant ``g_des = max(g, g_min)`` and ``v_des = clip(v_l + (g - g_min) / tau_h,
+0, v_max)`` (our first reconstruction): it asks for 25 m even standing still, so every vehicle
+waiting in a queue at SUMO's jam gap (2.5 m) paid ((2.5 - 25) / 25)^2 = 0.81 per second and
+following at 5 m/s at a 2 s headway cost 0.43 per second. Waiting behind a red became the
+most expensive thing a vehicle could do: the reward-optimal policy learned to drive through
+reds (about 600 violations per hour on HZ-3 at ``paper``, as many as the imitation learners),
+and a red-light penalty large enough to stop that (100) made it brake into rear-end
+collisions instead (31 in 300 s). Under the safe-gap form a vehicle stopped in a queue pays
+nothing, so a red light costs only the stop. Measured on HZ-3 at ``ci`` (300 s): SUMO's IDM
+scores -0.007 under it (-0.127 under the first form), the reward's one-step greedy driver
+-0.012 with 0 violations, the reward-optimal expert -0.009 with 0 violations
+(``benchmark/protocols.py``).
 """
 
 from __future__ import annotations
@@ -41,24 +59,33 @@ LAMBDA = 1.0
 V_MAX = 11.0
 G_MIN = 25.0
 TAU_H = 2.0
+#: Standstill gap (m): the safe gap at speed 0, chosen so that the safe gap at v_max is g_min.
+S0 = G_MIN - TAU_H * V_MAX
 #: Metres before the stop line a vehicle should stop at a red or yellow signal.
 STOP_MARGIN = 2.0
 #: One-off reward for crossing a stop line on red (see the module docstring for the size).
 RED_LIGHT_PENALTY = 10.0
 
 
-def desired(v_l: np.ndarray, g: np.ndarray, signal: np.ndarray | None = None
+def safe_gap(v: np.ndarray) -> np.ndarray:
+    """The safe gap at speed ``v``: ``S0 + tau_h * v`` (``g_min`` at ``v_max``)."""
+    return S0 + TAU_H * np.asarray(v, dtype=np.float64)
+
+
+def desired(v: np.ndarray, v_l: np.ndarray, g: np.ndarray, signal: np.ndarray | None = None
             ) -> tuple[np.ndarray, np.ndarray]:
-    """Desired speed and gap for an obstacle of speed ``v_l`` at gap ``g`` (vectorised).
+    """Desired speed and gap of a vehicle at speed ``v`` behind an obstacle of speed ``v_l`` at
+    gap ``g`` (vectorised).
 
     Args:
+        v: Own speed (sets the safe gap of the gap term).
         v_l: Obstacle speed (the leader's; 0 for a stop line).
         g: Gap to the obstacle (m).
         signal: True where the obstacle is a red/yellow stop line (no minimum gap applies);
             None means a leader everywhere.
     """
-    v_des = np.clip(v_l + (g - G_MIN) / TAU_H, 0.0, V_MAX)
-    g_des = np.maximum(g, G_MIN)
+    v_des = np.clip(v_l + (g - safe_gap(v_l)) / TAU_H, 0.0, V_MAX)
+    g_des = np.maximum(g, safe_gap(v))
     if signal is not None:
         v_des = np.where(signal, np.clip(g / TAU_H, 0.0, V_MAX), v_des)
         g_des = np.where(signal, g, g_des)
@@ -69,7 +96,7 @@ def reward_from(v: np.ndarray, v_l: np.ndarray, g: np.ndarray,
                 signal: np.ndarray | None = None) -> np.ndarray:
     """The reward of speed ``v`` behind an obstacle of speed ``v_l`` at gap ``g`` (no red-light
     crossing); ``signal`` as in :func:`desired`."""
-    v_des, g_des = desired(v_l, g, signal)
+    v_des, g_des = desired(v, v_l, g, signal)
     return -(((v - v_des) / V_MAX) ** 2 + LAMBDA * ((g - g_des) / G_MIN) ** 2)
 
 

@@ -322,9 +322,11 @@ def test_ground_truth_reward_values() -> None:
     stopped, free = F.ground_truth_reward(0.0), F.ground_truth_reward(11.0)
     v = np.array([[11.0, 0.0, 0.0, 11.0]])
     g = np.array([[60.0, 0.0, 25.0, 25.0]])
-    # Far from a stopped obstacle at full speed: no penalty. At the stop line standing
-    # still: the full gap penalty (g - g_min)^2 / g_min^2 = 1. At g_min: v_des = 0.
-    np.testing.assert_allclose(stopped(v, g), [[0.0, -1.0, 0.0, -1.0]])
+    # Far from a stopped obstacle at full speed: no penalty. Touching it standing still: the
+    # gap penalty of the standstill gap, (0 - 3)^2 / g_min^2. Standing g_min behind it:
+    # v_des = (25 - 3) / 2 > v_max, the full speed penalty; driving at v_max there: the safe
+    # gap at v_max is g_min, no penalty.
+    np.testing.assert_allclose(stopped(v, g), [[0.0, -(3.0 / 25.0) ** 2, -1.0, 0.0]])
     # Behind a leader at the speed limit, at g_min the desired speed is the limit.
     np.testing.assert_allclose(free(v, g)[0, 3], 0.0)
 

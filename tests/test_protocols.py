@@ -13,17 +13,38 @@ from benchmark.reward import G_MIN, V_MAX, desired, mean_reward, reward_from
 
 
 def test_reward_definition_exact_values() -> None:
+    from benchmark.reward import S0, TAU_H, safe_gap
+
+    # The safe gap is a 2 s headway whose value at the speed limit is the paper's g_min.
+    assert safe_gap(np.array([V_MAX]))[0] == pytest.approx(G_MIN)
+    assert S0 == pytest.approx(3.0) and TAU_H == 2.0
     # Free road at the speed limit: no penalty.
     assert reward_from(np.array([V_MAX]), np.array([V_MAX]), np.array([200.0]))[0] == 0.0
     # Stopped with nothing ahead: v_des = v_max, full speed penalty.
     assert reward_from(np.array([0.0]), np.array([V_MAX]), np.array([200.0]))[0] == pytest.approx(-1.0)
-    # Stopped exactly g_min behind a stopped obstacle: v_des = 0, g_des = g: no penalty.
-    assert reward_from(np.array([0.0]), np.array([0.0]), np.array([G_MIN]))[0] == 0.0
-    # 10 m behind a stopped obstacle at 5 m/s: v_des = clip(0 + (10-25)/2) = 0, g_des = 25.
+    # Standing in a queue at the standstill gap: v_des = 0, g_des = g: no penalty.
+    assert reward_from(np.array([0.0]), np.array([0.0]), np.array([S0]))[0] == 0.0
+    # Steady following at the safe headway, at any speed: no penalty.
+    for v in (2.0, 5.0, 8.0, V_MAX):
+        assert reward_from(np.array([v]), np.array([v]), np.array([S0 + TAU_H * v]))[0] == 0.0
+    # 10 m behind a stopped obstacle at 5 m/s: v_des = (10 - 3) / 2, g_des = g_safe(5) = 13.
     r = reward_from(np.array([5.0]), np.array([0.0]), np.array([10.0]))[0]
-    assert r == pytest.approx(-((5 / V_MAX) ** 2 + ((10 - 25) / 25) ** 2))
-    v_des, g_des = desired(np.array([4.0]), np.array([45.0]))
-    assert v_des[0] == pytest.approx(min(4 + 20 / 2, V_MAX)) and g_des[0] == 45.0
+    assert r == pytest.approx(-(((5 - 3.5) / V_MAX) ** 2 + ((10 - 13) / 25) ** 2))
+    # Tailgating at the speed limit: the full gap term of the paper's g_min.
+    r = reward_from(np.array([V_MAX]), np.array([V_MAX]), np.array([5.0]))[0]
+    assert r == pytest.approx(-(((V_MAX - 1.0) / V_MAX) ** 2 + ((5 - G_MIN) / G_MIN) ** 2))
+    v_des, g_des = desired(np.array([4.0]), np.array([4.0]), np.array([45.0]))
+    assert v_des[0] == pytest.approx(min((45 - S0) / TAU_H, V_MAX)) and g_des[0] == 45.0
+
+
+def test_waiting_in_a_queue_costs_less_than_running_the_red() -> None:
+    """The reason for the safe-gap form (module docstring): a queue at SUMO's jam gap is free."""
+    from benchmark.reward import RED_LIGHT_PENALTY
+
+    queue = reward_from(np.zeros(3), np.zeros(3), np.array([2.5, 3.0, 4.0]))
+    assert np.all(queue > -0.01)
+    # A minute of waiting in the queue costs less than one red-light crossing.
+    assert -60 * queue.min() < RED_LIGHT_PENALTY
 
 
 def test_red_light_obstacle_has_no_gap_term_and_crossing_on_red_is_penalised() -> None:
@@ -31,11 +52,12 @@ def test_red_light_obstacle_has_no_gap_term_and_crossing_on_red_is_penalised() -
 
     red = np.array([True])
     # Stopped at the stop line of a red light: nothing to improve, reward 0 (a stopped leader
-    # at the same gap would cost the full gap term).
+    # at the same gap would cost the gap term of the standstill gap).
     assert reward_from(np.array([0.0]), np.array([0.0]), np.array([0.0]), red)[0] == 0.0
-    assert reward_from(np.array([0.0]), np.array([0.0]), np.array([0.0]))[0] == pytest.approx(-1.0)
+    assert reward_from(np.array([0.0]), np.array([0.0]), np.array([0.0]))[0] == pytest.approx(
+        -((3.0 / G_MIN) ** 2))
     # Approaching a red 10 m away: v_des = 10 / tau_h, no gap penalty.
-    v_des, g_des = desired(np.array([0.0]), np.array([10.0]), red)
+    v_des, g_des = desired(np.array([8.0]), np.array([0.0]), np.array([10.0]), red)
     assert v_des[0] == pytest.approx(10.0 / TAU_H) and g_des[0] == 10.0
     # The penalty is a few times the stop-and-go cost it must outweigh (module docstring).
     stop_and_go = sum(((V_MAX - 2 * k) / V_MAX) ** 2 for k in range(6))
@@ -110,3 +132,37 @@ def test_both_protocols_end_to_end(tmp_path: Path) -> None:
     assert np.isfinite(q["mean_reward"]) and np.isfinite(q["sumo_idm_mean_reward"])
     assert (res / "smoke" / "tiny__reward-recovery-v0" / "PS-AIRL" / "rep0" / "artifacts"
             / "reward_grid.npz").is_file()
+
+
+def test_residual_expert_starts_at_the_greedy_speed_and_stays_feasible(tiny_scenario) -> None:
+    """The expert's action (ResidualWindow): mode 0.5 is the reward's greedy speed, every
+    action is a feasible speed, and ``from_speed`` inverts ``to_speed`` inside the residual."""
+    import torch
+
+    from benchmark.env.core import TrafficSim
+    from benchmark.protocols import _expert_policy
+    from benchmark.tasks import Dynamics
+    from methods._learned import BetaSpeedPolicy
+
+    sim = TrafficSim(tiny_scenario, seed=0, horizon=40.0, controlled=False)
+    ids, obs = sim.reset()
+    rows = [obs]
+    for _ in range(30):
+        b = sim.step(None)
+        if len(b.obs):
+            rows.append(b.obs)
+    sim.close()
+    obs = np.concatenate(rows).astype(np.float32)
+    assert len(obs) > 20
+    pol = _expert_policy(obs.shape[1], 11.0, "residual", Dynamics(accel=2.0, decel=4.0), 1.0)
+    w = pol.speed_window
+    assert w.action == "residual" and w.radius == 4.0
+    np.testing.assert_allclose(BetaSpeedPolicy(pol).act(obs, []), w.greedy(obs), atol=1e-5)
+    v = obs[:, w.speed_index].astype(np.float64)
+    for u in (np.zeros(len(obs)), np.ones(len(obs)), np.random.default_rng(0).random(len(obs))):
+        s = w.to_speed(obs, u)
+        assert np.all(s >= np.maximum(v - 4.0, 0) - 1e-9) and np.all(s <= np.minimum(v + 2.0, 11.0) + 1e-9)
+        np.testing.assert_allclose(w.to_speed(obs, w.from_speed(obs, s)), s, atol=1e-5)
+    with torch.no_grad():
+        d = pol.dist(torch.tensor(obs))
+    np.testing.assert_allclose(d.concentration1.numpy(), d.concentration0.numpy())
