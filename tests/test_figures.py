@@ -372,6 +372,9 @@ def test_reward_tasks_state_the_experts_quality_check(tmp_path: Path) -> None:
     assert "-0.146 vs -0.127" in notes[0] and "NOT better" in notes[0]
     assert "27 red-light violations" in notes[0]
     assert "better than SUMO's IDM;" in F.expert_quality_notes([run(0, True)])[0]
+    with_prior = run(0, True)
+    with_prior.manifest["expert"]["greedy_mean_reward"] = -0.012
+    assert "-0.012 for its greedy prior alone" in F.expert_quality_notes([with_prior])[0]
     made = F.task_figures("r", "dynamics-transfer", [run(0, False)], tmp_path / "r")
     assert any("NOT better" in n for n in made.notes)
     assert F.expert_quality_notes([F.StoredRun("BC", 0, tmp_path, {})]) == []

@@ -126,10 +126,13 @@ def test_both_protocols_end_to_end(tmp_path: Path) -> None:
     man = json.loads((res / "smoke" / "tiny__reward-recovery-v0" / "Expert" / "rep0"
                       / "manifest.json").read_text())
     q = man["expert"]
-    assert {"mean_reward", "sumo_idm_mean_reward", "better_than_sumo"} <= set(q)
+    assert {"mean_reward", "sumo_idm_mean_reward", "better_than_sumo", "greedy_mean_reward",
+            "action", "terminal_value"} <= set(q)
+    assert q["action"] == "residual" and q["terminal_value"] == "bootstrap"
     # The Expert row re-runs the expert: its reward is the one the quality check measured
     # under another seed; both are real numbers from a simulation.
     assert np.isfinite(q["mean_reward"]) and np.isfinite(q["sumo_idm_mean_reward"])
+    assert np.isfinite(q["greedy_mean_reward"])
     assert (res / "smoke" / "tiny__reward-recovery-v0" / "PS-AIRL" / "rep0" / "artifacts"
             / "reward_grid.npz").is_file()
 
