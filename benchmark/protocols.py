@@ -7,7 +7,8 @@ correction of at most ``RESIDUAL_RADIUS`` m/s to the reward's one-step greedy sp
 (:class:`ResidualWindow`: why, there); training fits SUMO's IDM inside that residual by
 behavioural cloning (``EXPERT_BC_EPOCHS``), then runs ``EXPERT_EPISODES`` episodes of TRPO on
 the true reward, with exits bootstrapped (``TERMINAL_VALUE``: the metric is a time average, so
-leaving the network early must not pay). Its demonstrations (driven by the policy's mode) are
+leaving the network early must not pay), and keeps the best of the checkpoints scored every
+``EXPERT_EVAL_EVERY`` episodes (:func:`_train_expert`). Its demonstrations (driven by the policy's mode) are
 cached like every other demonstration set, keyed by scenario, horizon, seed and code. Its
 quality is checked and recorded: the mean reward it reaches, beside that of SUMO's own IDM
 driver and of the greedy prior alone, scored by the same reward.
@@ -44,8 +45,12 @@ from benchmark.reward import HandcraftedReward, desired, handcrafted_reward, mea
 
 #: Episodes of TRPO on the true reward when training the reward-optimal expert.
 EXPERT_EPISODES = 20
+#: Episodes of TRPO between two evaluations of the expert (:func:`_train_expert`).
+EXPERT_EVAL_EVERY = 5
 #: Behavioural-cloning epochs of the expert's warm start (a fit of IDM inside the residual).
-EXPERT_BC_EPOCHS = 30
+#: 0: the expert starts at the greedy speed (:class:`ResidualWindow` says why); the IDM
+#: demonstrations still set the observation normaliser.
+EXPERT_BC_EPOCHS = 0
 #: The expert policy's action parameterisation: ``"residual"`` (:class:`ResidualWindow`) or one
 #: of ``methods/_action.py``'s.
 EXPERT_ACTION = "residual"
@@ -74,14 +79,19 @@ class ResidualWindow(SpeedWindow):
     improves on the greedy driver where looking ahead pays (braking earlier for a queue,
     keeping a longer headway). The prior reads only the observation, as the policy does.
 
-    Measured on HZ-3 at ``ci`` (300 s, seed 12345, 2026-12-12; mean reward / red-light
-    violations / collisions of the check run): the greedy prior alone -0.012 / 0 / 0; SUMO's
-    IDM -0.007 / 0 / 0; the recipe above (radius 4, 30 BC epochs, 20 episodes) -0.009 / 0 / 2;
-    the same from a plain Beta over speeds (the previous recipe) -0.13 / 29 / 1, and 300
-    episodes do not change it (-0.115 / 29). TRPO on the residual without the BC fit ends
-    near the prior (-0.016 to -0.024 after 20-100 episodes); the BC fit without TRPO runs reds
-    (9-15), which the 20 episodes of TRPO then remove. So at ``ci`` the expert stops at every
-    red but does not beat IDM, whose car following the safe-gap reward all but describes.
+    Measured on HZ-3 (2026-12-12; r-bar / red-light violations / collisions of one mode
+    rollout). At ``ci`` (300 s, seed 12345): the greedy prior alone -0.012 / 0 / 0; SUMO's
+    IDM -0.007 / 0 / 0; a BC fit of IDM inside the residual (radius 4, 30 epochs) -0.028 / 9
+    / 0, and 15 episodes of TRPO from it -0.009 / 0 / 0; the previous recipe (a plain Beta
+    over speeds, BC of IDM, TRPO) -0.13 / 29 / 1, flat up to 300 episodes. At ``paper``
+    (3600 s, the reward-recovery task's seed) the picture changes: the BC fit of IDM
+    collides (-2.26 / 286 / 2639: it tailgates like IDM without IDM's own safe speed), and
+    PS-TRPO *degrades* the greedy prior within 5 episodes (radius 4: -0.117 / 311 / 17;
+    radius 2: -0.015 / 0 / 1, then -0.069 / 22 / 48 after 10), so the checkpoint selection
+    of :func:`_train_expert` keeps the greedy start (-0.0115 / 0 / 0; IDM -0.0088). Hence
+    no BC warm start (``EXPERT_BC_EPOCHS = 0``): the expert starts at the greedy speed,
+    and PS-TRPO's episodes are kept only where they score better. Why PS-TRPO degrades a
+    sound driver on the true reward at 3600 s is open (NOTES.md).
 
     Attributes:
         n_lanes: Width of the observation's lane one-hot (to read its features).
@@ -302,6 +312,93 @@ def reward_grid(learned: Callable[[np.ndarray], np.ndarray] | None, demos: Any,
 # ---------------------------------------------------------------------------------------------
 
 
+def _clone_policy(policy: Any, dynamics: Any, task: Any) -> Any:
+    """A copy of a Beta policy whose window (if any) is that of ``dynamics``."""
+    import copy
+
+    out = copy.deepcopy(policy)
+    w = policy.speed_window
+    if w is not None:
+        out.speed_window = _action_space(w.action, policy.obs_dim, dynamics, task.step_length,
+                                         w.v_max)[2]
+    return out
+
+
+def _train_expert(scenario: Any, task: Any, horizon: float, init: Any, seed: int, *,
+                  dynamics: Any = None, steps: int | None = None,
+                  log: Callable[[dict[str, Any]], None] | None = None,
+                  charge: Callable[[int], None] | None = None
+                  ) -> tuple[Any, list[dict[str, float]]]:
+    """PS-TRPO on the true reward from ``init``, keeping the best checkpoint.
+
+    Trains the reward-optimal expert (``EXPERT_EPISODES`` episodes under the task's dynamics)
+    and the dynamics-transfer Expert row (``steps`` simulator steps under ``dynamics``).
+
+    Every ``EXPERT_EVAL_EVERY`` episodes the policy (by its mode, as it will drive) is scored
+    by r-bar over one episode with its own seed (``seed + 2``; the quality check uses
+    ``seed + 1``), the initial policy included, and the best one is the expert: the selection
+    rule of SB3's ``EvalCallback(best_model_save_path=...)``. Why: on HZ-3 at ``paper`` the 20
+    episodes once ended far below where they started (the BC fit inside the residual: about
+    -0.01; after TRPO -0.16, 586 red-light violations and 102 collisions in the check run),
+    while at ``ci`` the same recipe improves on its start. Model selection on the true reward
+    is fair here: the expert is the benchmark's ground truth, not a method under test.
+
+    Returns:
+        ``(policy, selection)``: the chosen policy and one row per evaluation
+        (``episodes``, ``mean_reward``, ``red_light_violations``, ``collisions``, ``chosen``).
+    """
+    import copy
+
+    from benchmark.env.core import TrafficSim
+    from methods._learned import BetaSpeedPolicy, policy_env
+
+    dyn = dynamics or task.dynamics
+    per_episode = int(round(horizon / task.step_length))
+    total = steps if steps is not None else EXPERT_EPISODES * per_episode
+    action = init.speed_window.action if init.speed_window is not None else "speed"
+
+    def score(policy: Any, episodes: float) -> dict[str, float]:
+        q = evaluate_reward(task, horizon, BetaSpeedPolicy(policy), seed + 2, dyn,
+                            scenario=scenario)
+        if charge is not None:  # the selection's episodes are simulation spent on training
+            charge(int(q["sim_steps"]))
+        return {"episodes": float(episodes), "mean_reward": q["mean_reward"],
+                "red_light_violations": q["red_light_violations"], "collisions": q["collisions"]}
+
+    rows = [score(init, 0)]
+    best_state, best = copy.deepcopy(init.state_dict()), rows[0]["mean_reward"]
+    algo = None
+    done = 0
+    while done < total:
+        n = min(EXPERT_EVAL_EVERY * per_episode, total - done)
+        # One simulation per process (libsumo): train, close, then evaluate in a fresh one.
+        sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
+                         accel=dyn.accel, decel=dyn.decel, controlled=True, record=False)
+        sim.reward_fn = HandcraftedReward(len(sim.lane_ids))
+        if algo is None:
+            algo = _trpo(sim, dyn, task.step_length, seed, action)
+            algo.policy.load_state_dict(init.state_dict())
+        algo.cursor.needs_reset = True
+        try:
+            algo.learn(policy_env(algo.policy, sim), n,
+                       callback=(lambda info: log({"phase": "retrain", **info})) if log else None)
+        finally:
+            sim.close()
+            if charge is not None:
+                charge(sim.stats.steps)
+        done += n
+        rows.append(score(algo.policy, done / per_episode))
+        if log is not None:
+            log({"phase": "selection", **rows[-1]})
+        if rows[-1]["mean_reward"] > best:
+            best_state, best = copy.deepcopy(algo.policy.state_dict()), rows[-1]["mean_reward"]
+    for r in rows:
+        r["chosen"] = float(r["mean_reward"] == best)
+    out = algo.policy if algo is not None else init
+    out.load_state_dict(best_state)
+    return out, rows
+
+
 def learned_expert(task: Any, horizon: float, seed: int, *, scenario: Any,
                    cache: Path | None = None) -> tuple[Any, dict[str, Any]]:
     """The reward-optimal expert policy for a task's dataset and horizon (trained once, cached).
@@ -343,9 +440,7 @@ def learned_expert(task: Any, horizon: float, seed: int, *, scenario: Any,
     fit_bc(pol, idm.obs, policy_actions(pol, idm.obs, idm.action), epochs=EXPERT_BC_EPOCHS,
            batch_size=64, lr=1e-3, rng=np.random.default_rng(seed))
     steps = EXPERT_EPISODES * int(round(horizon / task.step_length))
-    algo = train_reward_policy(scenario, task, horizon, task.dynamics, steps=steps, seed=seed,
-                               init_policy=pol)
-    pol = algo.policy
+    pol, selection = _train_expert(scenario, task, horizon, pol, seed)
     quality = evaluate_reward(task, horizon, BetaSpeedPolicy(pol), seed + 1, task.dynamics,
                               scenario=scenario)
     from benchmark.evaluate import task_route_file
@@ -360,7 +455,7 @@ def learned_expert(task: Any, horizon: float, seed: int, *, scenario: Any,
             "episodes": EXPERT_EPISODES, "bc_epochs": EXPERT_BC_EPOCHS, "train_steps": steps,
             "action": EXPERT_ACTION, "terminal_value": TERMINAL_VALUE,
             "mean_reward": quality["mean_reward"], "sumo_idm_mean_reward": idm_q["mean_reward"],
-            "greedy_mean_reward": greedy_q["mean_reward"],
+            "greedy_mean_reward": greedy_q["mean_reward"], "selection": selection,
             "greedy_red_light_violations": greedy_q["red_light_violations"],
             "better_than_sumo": bool(quality["mean_reward"] > idm_q["mean_reward"]),
             "collisions": quality["collisions"],
@@ -443,11 +538,19 @@ def run_reward_protocol(task: Any, prof: Any, method: Any, policy: Any, ctx: Any
     if not is_expert:
         rows[f"{name} (D)"] = evaluate_reward(task, prof.horizon, policy, eval_seed, new,
                                               scenario=scenario)
-    if learned is not None or is_expert:
-        init = getattr(policy, "policy", None)  # BetaSpeedPolicy -> BetaPolicy warm start
+    init = getattr(policy, "policy", None)  # BetaSpeedPolicy -> BetaPolicy warm start
+    if is_expert:
+        # The expert's own recipe under the new dynamics (checkpoint selection included): the
+        # Expert row is the reference, trained on the true reward; methods retrain on their
+        # learned rewards without it (selecting on the true reward would leak it to them).
+        retrained, _ = _train_expert(scenario, task, prof.horizon, _clone_policy(init, new, task),
+                                     ctx.seed, dynamics=new, steps=ctx.budget, log=ctx.log,
+                                     charge=ctx.charge)
+        rows[name] = evaluate_reward(task, prof.horizon, BetaSpeedPolicy(retrained), eval_seed,
+                                     new, scenario=scenario)
+    elif learned is not None:
         algo = train_reward_policy(scenario, task, prof.horizon, new, steps=ctx.budget,
-                                   seed=ctx.seed, init_policy=init,
-                                   learned_reward=None if is_expert else learned,
+                                   seed=ctx.seed, init_policy=init, learned_reward=learned,
                                    log=ctx.log, charge=ctx.charge)
         rows[name] = evaluate_reward(task, prof.horizon, BetaSpeedPolicy(algo.policy), eval_seed,
                                      new, scenario=scenario)

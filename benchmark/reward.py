@@ -32,6 +32,11 @@ leader's ``v_l``, ``v_max``, ``g_min`` and ``g``:
   which is at most ~3 (braking from 11 m/s and accelerating back at 2 m/s^2 costs
   sum_k ((11 - 2k) / 11)^2 ~ 2.4). The penalty is a few times that; it is part of the
   ground truth, not something methods are told.
+* **Overlapping the leader** (a negative bumper-to-bumper gap: a collision, which the
+  environment lets stand, SUMO's ``collision.action`` being ``warn``) costs
+  ``COLLISION_PENALTY`` = 10 per step. The gap term alone prices it at most ~1 per step, and
+  a vehicle can drive through a stopped queue in one or two steps: 20 episodes of PS-TRPO on
+  HZ-3 at ``paper`` without this term learned to do so (1,868 collisions in an hour).
 
 With nothing within reach, ``v_des = v_max`` and the reward is 0 at ``v = v_max``.
 
@@ -65,6 +70,8 @@ S0 = G_MIN - TAU_H * V_MAX
 STOP_MARGIN = 2.0
 #: One-off reward for crossing a stop line on red (see the module docstring for the size).
 RED_LIGHT_PENALTY = 10.0
+#: Reward per step of overlapping the leader (a negative gap: a collision).
+COLLISION_PENALTY = 10.0
 
 
 def safe_gap(v: np.ndarray) -> np.ndarray:
@@ -95,9 +102,11 @@ def desired(v: np.ndarray, v_l: np.ndarray, g: np.ndarray, signal: np.ndarray | 
 def reward_from(v: np.ndarray, v_l: np.ndarray, g: np.ndarray,
                 signal: np.ndarray | None = None) -> np.ndarray:
     """The reward of speed ``v`` behind an obstacle of speed ``v_l`` at gap ``g`` (no red-light
-    crossing); ``signal`` as in :func:`desired`."""
+    crossing; a negative gap to a leader is a collision); ``signal`` as in :func:`desired`."""
     v_des, g_des = desired(v, v_l, g, signal)
-    return -(((v - v_des) / V_MAX) ** 2 + LAMBDA * ((g - g_des) / G_MIN) ** 2)
+    r = -(((v - v_des) / V_MAX) ** 2 + LAMBDA * ((g - g_des) / G_MIN) ** 2)
+    overlap = g < 0.0 if signal is None else (g < 0.0) & ~np.asarray(signal, dtype=bool)
+    return r - COLLISION_PENALTY * overlap
 
 
 def obstacle(obs: np.ndarray, n_lanes: int

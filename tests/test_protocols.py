@@ -129,6 +129,10 @@ def test_both_protocols_end_to_end(tmp_path: Path) -> None:
     assert {"mean_reward", "sumo_idm_mean_reward", "better_than_sumo", "greedy_mean_reward",
             "action", "terminal_value"} <= set(q)
     assert q["action"] == "residual" and q["terminal_value"] == "bootstrap"
+    # The checkpoint selection: the initial policy and one row per evaluation, one chosen.
+    sel = q["selection"]
+    assert sel[0]["episodes"] == 0 and sum(r["chosen"] for r in sel) >= 1
+    assert max(r["mean_reward"] for r in sel) == next(r for r in sel if r["chosen"])["mean_reward"]
     # The Expert row re-runs the expert: its reward is the one the quality check measured
     # under another seed; both are real numbers from a simulation.
     assert np.isfinite(q["mean_reward"]) and np.isfinite(q["sumo_idm_mean_reward"])
@@ -169,3 +173,13 @@ def test_residual_expert_starts_at_the_greedy_speed_and_stays_feasible(tiny_scen
     with torch.no_grad():
         d = pol.dist(torch.tensor(obs))
     np.testing.assert_allclose(d.concentration1.numpy(), d.concentration0.numpy())
+
+
+def test_overlapping_the_leader_is_priced_as_a_collision() -> None:
+    from benchmark.reward import COLLISION_PENALTY
+
+    touching = reward_from(np.array([0.0]), np.array([0.0]), np.array([0.0]))[0]
+    overlap = reward_from(np.array([0.0]), np.array([0.0]), np.array([-0.5]))[0]
+    assert touching > -0.1 and overlap < touching - COLLISION_PENALTY + 0.1
+    # A stop line is never "overlapped": its gap is clipped at 0 and it has no gap term.
+    assert reward_from(np.array([0.0]), np.array([0.0]), np.array([-0.5]), np.array([True]))[0] > -1
