@@ -183,3 +183,18 @@ def test_overlapping_the_leader_is_priced_as_a_collision() -> None:
     assert touching > -0.1 and overlap < touching - COLLISION_PENALTY + 0.1
     # A stop line is never "overlapped": its gap is clipped at 0 and it has no gap term.
     assert reward_from(np.array([0.0]), np.array([0.0]), np.array([-0.5]), np.array([True]))[0] > -1
+
+
+@pytest.mark.sumo
+def test_expert_diagnosis_script_reports_sampled_and_mode_behaviour(capsys) -> None:
+    """scripts/diagnose_expert.py: the loop NOTES.md's finding on the expert was measured with."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parent.parent / "scripts" / "diagnose_expert.py"
+    spec = importlib.util.spec_from_file_location("diagnose_expert", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--dataset", "tiny", "--horizon", "40", "--episodes", "2"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 2 and out[0].startswith("episode 1: sampled rollout")
+    assert "red crossings" in out[1] and "by its mode: r-bar" in out[1]
