@@ -318,7 +318,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     results = Path(args.results or DEFAULT_RESULTS)
     out = Path(getattr(args, "out", None) or Path("reports") / args.profile)
     paths = report(results, out, profile=args.profile, registry=_registry(args),
-                   plugins=_plugins(args))
+                   plugins=_plugins(args), include_stale=getattr(args, "include_stale", False))
     for p in paths:
         print(f"wrote {p}")
     return 0
@@ -429,6 +429,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--results", default=None, help="results folder (default: results/)")
     s.add_argument("--out", default=None, help="output folder (default: reports/<profile>)")
     s.add_argument("--plugin", action="append", default=None, help="extra plugin")
+    s.add_argument("--include-stale", action="store_true",
+                   help="also put runs made by older code or settings into the tables (by "
+                        "default they are listed as 'stale' and left out of every mean)")
     s.set_defaults(func=cmd_report)
 
     s = sub.add_parser("cite", help="print BibTeX of the methods in a table (and --suite for the benchmark)")

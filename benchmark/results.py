@@ -47,6 +47,40 @@ def collect(results: Path, profile: str | None = None) -> tuple[pd.DataFrame, pd
     return rows, run_df.sort_values(["task_id", "method", "rep"]).reset_index(drop=True)
 
 
+def drop_stale(rows: pd.DataFrame, runs: pd.DataFrame, results: Path, *, profile: str,
+               registry: Any, plugins: dict[str, Any]) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Mark runs the current code would not reproduce as ``stale``; keep only current metrics.
+
+    A stored run is stale when the configuration hash the runner would give its cell today
+    (task, profile, plugin file, parameters, seeds, and the harness and shared learner code
+    they depend on) differs from the one in its manifest: ``python -m benchmark run`` would
+    rerun it. Reporting such a run beside current ones would put numbers from different code
+    (e.g. another reward definition) into one mean. Its row stays in the runs table, with
+    status ``stale`` and the reason, so nothing disappears silently; runs of plugins that
+    are not found now are kept as they are (there is nothing to compare them with).
+    """
+    from benchmark.runner import plan
+
+    if not len(runs):
+        return rows, runs
+    known = sorted(set(runs["method"]) & set(plugins))
+    if not known:
+        return rows, runs
+    planned, _ = plan(registry, plugins, profile=profile, tasks=None, methods=known,
+                      results=results)
+    current = {str(Path(p.spec.run_dir) / "manifest.json"): p.spec.config_hash for p in planned}
+    runs = runs.copy()
+    stale = [bool(h) and mp in current and current[mp] != h
+             for mp, h in zip(runs["manifest_path"], runs["config_hash"], strict=True)]
+    stale_ids = set(runs.loc[stale, "run_id"])
+    runs.loc[stale, "error"] = ("stale: made by other code or settings than the current ones "
+                                "(python -m benchmark run reruns it)")
+    runs.loc[stale, "status"] = "stale"
+    if stale_ids and len(rows):
+        rows = rows[~rows["run_id"].isin(stale_ids)].reset_index(drop=True)
+    return rows, runs
+
+
 def export_csv(results: Path, out: Path, profile: str | None = None) -> Path:
     """Write the collected metric rows as one CSV."""
     rows, _ = collect(results, profile)
@@ -56,7 +90,7 @@ def export_csv(results: Path, out: Path, profile: str | None = None) -> Path:
 
 
 def report(results: Path, out_dir: Path, *, profile: str, registry: Any, plugins: dict[str, Any],
-           figures: bool = True) -> list[Path]:
+           figures: bool = True, include_stale: bool = False) -> list[Path]:
     """Aggregate a profile's stored runs and render the LaTeX tables and the HTML site.
 
     Everything is read from the stored run folders (manifests, metrics, trajectories,
@@ -70,6 +104,8 @@ def report(results: Path, out_dir: Path, *, profile: str, registry: Any, plugins
         registry: The task registry.
         plugins: Discovered plugins (name -> PluginInfo).
         figures: Draw the task pages' figures (matplotlib, no SUMO needed).
+        include_stale: Keep runs the current code would not reproduce in the tables
+            (:func:`drop_stale`); by default they are listed as ``stale`` only.
 
     Returns:
         Written paths (see :func:`benchmark.report.render_all`).
@@ -81,6 +117,9 @@ def report(results: Path, out_dir: Path, *, profile: str, registry: Any, plugins
     from benchmark.report.common import order_methods
 
     rows, runs = collect(results, profile)
+    if not include_stale:
+        rows, runs = drop_stale(rows, runs, results, profile=profile, registry=registry,
+                                plugins=plugins)
     out_dir.mkdir(parents=True, exist_ok=True)
     methods_meta: dict[str, dict[str, Any]] = {}
     have = set(runs["method"]) if len(runs) else set()

@@ -6,6 +6,7 @@ or ``reports/``.
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -243,6 +244,40 @@ def test_report_from_stored_results_only_and_byte_identical(stored: Path, tmp_pa
                 env=env)
     assert third.returncode == 0, third.stderr
     assert (out2 / "table1_trajectory.tex").read_bytes() == files1["table1_trajectory.tex"]
+
+
+@pytest.mark.sumo
+def test_report_leaves_stale_runs_out_of_the_tables(stored: Path, tmp_path: Path) -> None:
+    """A run the current code would not reproduce (its manifest's config hash differs from the
+    one the runner plans today) is listed as stale, and its numbers join no mean unless asked."""
+    copy = tmp_path / "results"
+    shutil.copytree(stored, copy)
+    manifests = sorted(copy.rglob("manifest.json"))
+    victim = next(p for p in manifests if "/CFM-default/" in str(p))
+    man = json.loads(victim.read_text())
+    man["config_hash"] = "0" * len(man["config_hash"])  # as if made by older code
+    victim.write_text(json.dumps(man))
+    task_slug = victim.parent.parent.parent.name
+    out, out_all = tmp_path / "rep", tmp_path / "rep_all"
+    assert cli("report", "--profile", PROFILE, "--results", str(copy), "--out",
+               str(out)).returncode == 0
+    assert cli("report", "--profile", PROFILE, "--results", str(copy), "--out", str(out_all),
+               "--include-stale").returncode == 0
+    assert task_slug == "hz1__trajectory-v0"  # sorted first: a Table 1 column
+    index, index_all = (out / "index.html").read_text(), (out_all / "index.html").read_text()
+    assert "stale: made by other code or settings" in index
+    assert "stale: made by other code" not in index_all
+    page = (out / "tasks" / "hz1-trajectory-v0.html").read_text()
+    assert 'badge stale' in page
+    # Its number is in Table 1 only when asked for.
+    row = [ln for ln in (out / "table1_trajectory.tex").read_text().splitlines()
+           if ln.startswith("CFM-default")]
+    row_all = [ln for ln in (out_all / "table1_trajectory.tex").read_text().splitlines()
+               if ln.startswith("CFM-default")]
+    assert row_all and row != row_all
+    html, html_all = index, index_all
+    # The untouched Expert run is reported either way.
+    assert "Expert" in html and "Expert" in html_all
 
 
 @pytest.mark.sumo
