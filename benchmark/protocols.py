@@ -3,9 +3,10 @@
 **Reward-optimal expert.** As in the paper, the expert of these tasks is a policy trained on
 the hand-crafted reward (:mod:`benchmark.reward`) with parameter-sharing TRPO under the
 training dynamics (accel 2 / decel 4 m/s^2), one per dataset and horizon. Its actions are a
-correction of at most ``RESIDUAL_RADIUS`` m/s to the reward's one-step greedy speed
-(:class:`ResidualWindow`: why, there); training fits SUMO's IDM inside that residual by
-behavioural cloning (``EXPERT_BC_EPOCHS``), then runs ``EXPERT_EPISODES`` episodes of TRPO on
+correction of at most ``RESIDUAL_RADIUS`` m/s to the reward's one-step lookahead speed
+(:class:`ResidualWindow`: why, there), starting at that speed with a concentrated Beta
+(``EXPERT_INIT_BIAS``; a behavioural-cloning fit of SUMO's IDM inside the residual,
+``EXPERT_BC_EPOCHS``, is off), then runs ``EXPERT_EPISODES`` episodes of TRPO on
 the true reward, with exits bootstrapped (``TERMINAL_VALUE``: the metric is a time average, so
 leaving the network early must not pay), and keeps the best of the checkpoints scored every
 ``EXPERT_EVAL_EVERY`` episodes (:func:`_train_expert`). Its demonstrations (driven by the policy's mode) are
@@ -39,9 +40,16 @@ from typing import Any
 
 import numpy as np
 
+from benchmark.reward import (
+    RED_LIGHT_PENALTY,
+    STOP_MARGIN,
+    HandcraftedReward,
+    handcrafted_reward,
+    mean_reward,
+    obstacle,
+    reward_from,
+)
 from methods._action import SpeedWindow
-
-from benchmark.reward import HandcraftedReward, desired, handcrafted_reward, mean_reward, obstacle
 
 #: Episodes of TRPO on the true reward when training the reward-optimal expert.
 EXPERT_EPISODES = 20
@@ -59,39 +67,51 @@ EXPERT_ACTION = "residual"
 TERMINAL_VALUE = "bootstrap"
 #: Half-width (m/s) of the expert's residual interval around the reward's greedy speed.
 RESIDUAL_RADIUS = 4.0
+#: Candidate speeds per vehicle of the greedy prior's one-step search (a 0.1 m/s grid at
+#: decel 4 + accel 2 m/s^2).
+GREEDY_GRID = 61
+#: Output-layer bias of the fresh expert policy: ``alpha = beta = softplus(b) + 1 ~ 50``, a
+#: Beta concentrated on the greedy speed. PS-TRPO on the true reward lowers the lookahead
+#: prior's score whatever the start (hz3, ``ci``, seed 12345, checkpoints after 5/10/15/20
+#: episodes, start -0.0050): b = 0 -0.339 / -0.088 / -0.019 / -0.016 (its samples stray up
+#: to the radius and creep over red lines); b = 9 -0.021 / -0.225 / -0.161 / -0.059; b = 49
+#: -0.0081 / -0.0077 / -0.0066 / -0.0066, the least harm, which matters where the start is
+#: not yet the best checkpoint (the dynamics-transfer Expert row).
+EXPERT_INIT_BIAS = 49.0
 
 
 @dataclass(frozen=True)
 class ResidualWindow(SpeedWindow):
     """The expert's action: a correction of at most ``radius`` m/s to the reward's greedy speed.
 
-    The greedy speed is the hand-crafted reward's ``v_des`` clipped to what the dynamics allow
-    from the vehicle's speed: the one-step maximiser of the reward, a driver that stops at
-    every red (0 violations, 0 collisions on HZ-3 over 300 s). A Beta policy that has to find
-    that behaviour by itself does not: PS-TRPO on the true reward, from a fresh policy or from
-    a behavioural-cloning fit of SUMO's IDM, converges to cruising at v_max through red lights
-    (~30 violations in 300 s on HZ-3, flat over 300 episodes; NOTES.md), because a Beta sample
-    is never exactly a stop and the crossing penalty is rare. So, as residual policy learning
-    does (Silver et al. 2018, Johannink et al. 2019), the policy learns a correction to a
-    controller that is already sound: ``u`` in ``[0, 1]`` picks a speed in ``[greedy - radius,
-    greedy + radius]``, clipped to the feasible window; ``u = 0.5`` (the mode of the initial
-    policy, whose output layer starts at zero) is the greedy speed itself. PS-TRPO then
-    improves on the greedy driver where looking ahead pays (braking earlier for a queue,
-    keeping a longer headway). The prior reads only the observation, as the policy does.
+    The greedy speed is the one-step maximiser of the hand-crafted reward: among the speeds the
+    dynamics allow next step (``GREEDY_GRID`` candidates), the one whose *next* state scores
+    best, predicting the gap after the step with the obstacle keeping its speed (a stop line
+    stands still: ``g' = g + (v_l - v') dt``, SUMO's Euler update) and charging the red-light
+    penalty if the step would cross a red stop line. It looks one step ahead because the
+    reward is that of the state reached (:class:`~benchmark.reward.HandcraftedReward`): our
+    first prior, the reward's ``v_des`` of the *current* state clipped to the window, arrives
+    at each next state too fast (behind a queue at 20 m it asks for 8.5 m/s where the next
+    state's ``v_des`` is met at 5.7) and scored below SUMO's IDM. A Beta policy that has to
+    find a driver like this by itself does not: PS-TRPO on the true reward, from a fresh
+    policy or from a behavioural-cloning fit of SUMO's IDM, converges to cruising at v_max
+    through red lights (~30 violations in 300 s on HZ-3, flat over 300 episodes; NOTES.md),
+    because a Beta sample is never exactly a stop and the crossing penalty is rare. So, as
+    residual policy learning does (Silver et al. 2018, Johannink et al. 2019), the policy
+    learns a correction to a controller that is already sound: ``u`` in ``[0, 1]`` picks a
+    speed in ``[greedy - radius, greedy + radius]``, clipped to the feasible window; ``u =
+    0.5`` (the mode of the initial policy, whose output layer starts with zero weights and
+    equal biases) is the greedy speed itself. The prior reads only the observation, as the
+    policy does.
 
-    Measured on HZ-3 (2026-12-12; r-bar / red-light violations / collisions of one mode
-    rollout). At ``ci`` (300 s, seed 12345): the greedy prior alone -0.012 / 0 / 0; SUMO's
-    IDM -0.007 / 0 / 0; a BC fit of IDM inside the residual (radius 4, 30 epochs) -0.028 / 9
-    / 0, and 15 episodes of TRPO from it -0.009 / 0 / 0; the previous recipe (a plain Beta
-    over speeds, BC of IDM, TRPO) -0.13 / 29 / 1, flat up to 300 episodes. At ``paper``
-    (3600 s, the reward-recovery task's seed) the picture changes: the BC fit of IDM
-    collides (-2.26 / 286 / 2639: it tailgates like IDM without IDM's own safe speed), and
-    PS-TRPO *degrades* the greedy prior within 5 episodes (radius 4: -0.117 / 311 / 17;
-    radius 2: -0.015 / 0 / 1, then -0.069 / 22 / 48 after 10), so the checkpoint selection
-    of :func:`_train_expert` keeps the greedy start (-0.0115 / 0 / 0; IDM -0.0088). Hence
-    no BC warm start (``EXPERT_BC_EPOCHS = 0``): the expert starts at the greedy speed,
-    and PS-TRPO's episodes are kept only where they score better. Why PS-TRPO degrades a
-    sound driver on the true reward at 3600 s is open (NOTES.md).
+    Measured on HZ-3 and HZ-1 (2026-12-17; r-bar / red-light violations / collisions of one
+    rollout, 3600 s, seed 12346): the one-step lookahead prior -0.0060 / 0 / 1 on HZ-3
+    (-0.0034 / 0 / 0 on HZ-1); the current-state ``v_des`` prior -0.0115 / 0 / 0 (-0.0076);
+    SUMO's IDM -0.0088 / 0 / 0 (-0.0083). The one collision is inside a junction, where no
+    state feature sees crossing traffic; a stopping-distance constraint on the candidates
+    changed nothing. PS-TRPO's episodes are kept only where they score better than the
+    start (:func:`_train_expert`); at ``paper`` they degraded the earlier prior within 5
+    episodes (NOTES.md).
 
     Attributes:
         n_lanes: Width of the observation's lane one-hot (to read its features).
@@ -113,13 +133,23 @@ class ResidualWindow(SpeedWindow):
         return lo, np.maximum(np.minimum(v + self.accel * self.dt, self.v_max), lo)
 
     def greedy(self, obs: np.ndarray) -> np.ndarray:
-        """The reward's desired speed, clipped to the feasible window."""
+        """The feasible next-step speed whose predicted next state the reward scores best."""
         if len(obs) == 0:
             return np.zeros(0)
         o = np.asarray(obs).reshape(len(obs), -1)
-        v_des, _ = desired(*obstacle(o, self.n_lanes))
+        _, v_l, g, sig = obstacle(o, self.n_lanes)
         lo, hi = self.feasible(o)
-        return np.clip(v_des, lo, hi)
+        cand = lo[:, None] + np.linspace(0.0, 1.0, GREEDY_GRID)[None, :] * (hi - lo)[:, None]
+        v_l2 = np.broadcast_to(v_l[:, None], cand.shape)
+        sig2 = np.broadcast_to(sig[:, None], cand.shape)
+        g_next = g[:, None] + (v_l2 - cand) * self.dt
+        r = reward_from(cand, v_l2, g_next, sig2)
+        # The signal gap is measured to STOP_MARGIN before the line; beyond it lies a crossing.
+        r = r - RED_LIGHT_PENALTY * (sig2 & (cand * self.dt > g[:, None] + STOP_MARGIN))
+        # Ties (a flat reward: nothing within reach at v_max) go to the first, slowest
+        # candidate; prefer the fastest instead, as v_des = v_max would.
+        best = cand.shape[1] - 1 - np.argmax(r[:, ::-1], axis=1)
+        return cand[np.arange(len(cand)), best]
 
     def bounds(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(greedy - radius, greedy + radius)``: the speeds ``u = 0`` and ``u = 1`` ask for."""
@@ -177,7 +207,7 @@ def _expert_policy(obs_dim: int, v_max: float, action: str, dynamics: Any,
         last = [m for m in pol.actor.modules() if isinstance(m, torch.nn.Linear)][-1]
         with torch.no_grad():  # alpha = beta everywhere: the mode is u = 0.5, the greedy speed
             last.weight.zero_()
-            last.bias.zero_()
+            last.bias.fill_(EXPERT_INIT_BIAS)
     return pol
 
 

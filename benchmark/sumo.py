@@ -80,6 +80,17 @@ def tool(name: str) -> str:
     cand = sumo_home() / "bin" / name
     if cand.is_file():
         return str(cand)
+    # Importing libsumo points SUMO_HOME at the `sumo-data` package when that is installed
+    # (libsumo 1.28 does so if SUMO_HOME is unset): data files only, no bin/. The tools then
+    # live in the eclipse-sumo package.
+    try:
+        import sumo as _sumo  # type: ignore[import-not-found]
+
+        cand = Path(_sumo.SUMO_HOME) / "bin" / name
+        if cand.is_file():
+            return str(cand)
+    except Exception:  # noqa: BLE001 - fall through to PATH and the clear error below
+        pass
     found = shutil.which(name)
     if found:
         return found

@@ -198,3 +198,37 @@ def test_expert_diagnosis_script_reports_sampled_and_mode_behaviour(capsys) -> N
     out = capsys.readouterr().out.strip().splitlines()
     assert len(out) == 2 and out[0].startswith("episode 1: sampled rollout")
     assert "red crossings" in out[1] and "by its mode: r-bar" in out[1]
+
+
+def _synthetic_obs(n_lanes: int, **features: float) -> np.ndarray:
+    """One observation row with the named features set (others 0; a green light, nothing near)."""
+    from benchmark.env.core import FAR, N_FEATURES, feature_index
+
+    o = np.zeros((1, N_FEATURES + n_lanes), dtype=np.float32)
+    base = {"signal": 1.0, "signal_distance": FAR, "gap": FAR, "speed_limit": V_MAX}
+    for name, value in {**base, **features}.items():
+        o[0, feature_index(name, n_lanes)] = value
+    return o
+
+
+def test_greedy_prior_maximises_the_reward_of_the_next_state() -> None:
+    """The expert's prior looks one step ahead (the reward is that of the state reached):
+    behind a stopped queue 20 m ahead at 8 m/s it brakes to ~(20 - 3) / 3 m/s, not to the
+    current state's v_des of 8.5; on a free road it accelerates as hard as allowed; before a
+    red line it comes to a stop in front of it."""
+    from benchmark.protocols import _action_space
+    from benchmark.tasks import Dynamics
+
+    w = _action_space("residual", 12, Dynamics(accel=2.0, decel=4.0), 1.0, V_MAX)[2]
+    queue = _synthetic_obs(1, speed=8.0, gap=20.0, leader_speed=0.0)
+    g = float(w.greedy(queue)[0])
+    grid = np.linspace(4.0, 10.0, 6001)
+    best = grid[np.argmax(reward_from(grid, np.zeros_like(grid), 20.0 - grid))]
+    assert abs(g - best) < 0.11 and abs(g - 17 / 3) < 0.11
+    assert float(w.greedy(_synthetic_obs(1, speed=5.0))[0]) == pytest.approx(7.0)
+    v, dist = 11.0, 40.0  # closed loop in front of a red stop line 40 m ahead
+    for _ in range(30):
+        v = float(w.greedy(_synthetic_obs(1, speed=v, signal=0.0, signal_distance=dist))[0])
+        dist -= v
+        assert dist >= 0.0
+    assert v == pytest.approx(0.0) and dist < 5.0
