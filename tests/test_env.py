@@ -514,3 +514,19 @@ def test_bad_actions_raise_naming_the_vehicle(tiny_scenario: Scenario) -> None:
             env.step({"not_a_vehicle": np.array([1.0])})
         assert env.sim.time == t
         env.step({a: np.array([5.0]) for a in env.agents})
+
+
+def test_sumo_tools_are_found_when_sumo_home_points_at_data_only(tmp_path: Path,
+                                                                 monkeypatch) -> None:
+    """libsumo 1.28 sets SUMO_HOME to the `sumo-data` package (no bin/) when it is installed;
+    netconvert must still be found, in the eclipse-sumo package."""
+    (tmp_path / "data").mkdir()
+    monkeypatch.setenv("SUMO_HOME", str(tmp_path))
+    _sumo.sumo_home.cache_clear()
+    try:
+        assert _sumo.sumo_home() == tmp_path
+        found = Path(_sumo.tool("netconvert"))
+        assert found.is_file() and found.name == "netconvert"
+        assert tmp_path not in found.parents
+    finally:
+        _sumo.sumo_home.cache_clear()
