@@ -507,12 +507,14 @@ def test_table1_layout(tmp_path: Path) -> None:
                               r"& \textbf{45.6 $\pm$ 1.2} & \textbf{1.04 $\pm$ 0.05} \\")
     assert row["CFM-RS"] == r"CFM-RS & 173.0 $\pm$ 5.5 & \textbf{4.51 $\pm$ 0.20} & -- & -- \\"
     assert row["BC"] == r"BC & -- & -- & 286.0 $\pm$ 10.0 & -- \\"
-    assert row["Expert"] == r"Expert & 0.0 $\pm$ 0.0 & 0.00 $\pm$ 0.00 & -- & -- \\"
+    # Expert has one seed on HZ-1: a single value has no sample sd, so none is printed.
+    assert row["Expert"] == r"Expert & 0.0 & 0.00 & -- & -- \\"
     # Ranked rows in name order, then the reference rows after a rule.
     order = [lines.index(row[m]) for m in ("BC", "CFM-RS", "PS-AIRL", "Expert")]
     assert order == sorted(order) and order[3] == order[2] + 2
     assert lines[lines.index(row["Expert"]) - 1] == r"\midrule"
-    assert "over 1--3 seeds" in tex and "sample standard deviation" in tex
+    assert "over 1--3 seeds (a cell from a single seed has no deviation" in tex
+    assert "sample standard deviation" in tex
     assert r"LA (la-trajectory) is not available: expert\_demos missing: 100\% of LA routes " \
            r"need \#fix \{v2\}." in tex
     assert r"\begin{table*}" in tex
@@ -636,6 +638,25 @@ def test_claim_lines(tmp_path: Path) -> None:
     assert ("Table 3: PS-AIRL > BC (D) on HZ-1 Reward: paper yes (-0.384 vs -0.406); ours: "
             "inconclusive, intervals overlap (-0.384 [-0.410, -0.360] n=3 vs "
             "-0.406 [-0.440, -0.370] n=3)") in claims
+
+
+def test_single_seed_cells_print_no_deviation(tmp_path: Path) -> None:
+    """One seed has no sample sd: every table shows the value and n=1, never "± 0.000"."""
+    agg = agg_frame([
+        ("hz1-transfer", "PS-AIRL", "mean_reward", 1, -0.2, 0.0, -0.2, -0.2),
+        ("hz1-transfer", "BC", "mean_reward", 1, -0.3, 0.0, -0.3, -0.3),
+    ])
+    runs = pd.DataFrame(columns=["run_id", "task_id", "method", "rep", "status"])
+    files = render(tmp_path, agg=agg, runs=runs)
+    t3 = files["table3_dynamics_transfer.tex"].decode()
+    assert r"PS-AIRL & \textbf{-0.200} \\" in t3 and r"BC & -0.300 \\" in t3
+    assert "Each cell is the value of a single seed;" in t3 and r"$\pm$" not in t3.split(
+        r"\caption")[0]
+    compare = files["paper_vs_ours_table3.tex"].decode()
+    assert r"HZ-1 & Reward & -0.406 & -0.300 (1) & -0.586 & --" in compare
+    assert r"\textbf{-0.384} & -0.200 (1) \\" in compare
+    html = files["paper.html"].decode()
+    assert '-0.200 <span class="n">n=1</span>' in html and "&plusmn; 0.000" not in html
 
 
 def test_claim_reversed_and_only_paper_tasks_count(tmp_path: Path) -> None:

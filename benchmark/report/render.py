@@ -247,6 +247,7 @@ class TexCell:
     mean: str = ""
     std: str = ""
     best: bool = False
+    n: int = 0  # seeds behind the cell: one seed has no sample sd, so none is printed
 
 
 @dataclass(frozen=True)
@@ -331,7 +332,7 @@ def _build_tex_table(
                 ns.append(st.n)
                 cells.append(TexCell(
                     False, format_value(st.mean, fmt), format_value(st.std, fmt),
-                    m in best[(t, metric)],
+                    m in best[(t, metric)], st.n,
                 ))
         ref = is_reference(methods_meta, m)
         rows.append(TexRow(m, ref, ref and not seen_reference and bool(rows), tuple(cells)))
