@@ -659,6 +659,23 @@ def test_single_seed_cells_print_no_deviation(tmp_path: Path) -> None:
     assert '-0.200 <span class="n">n=1</span>' in html and "&plusmn; 0.000" not in html
 
 
+def test_a_second_row_of_a_run_names_the_runs_it_comes_from(tmp_path: Path) -> None:
+    """Dynamics transfer's "BC (D)" row comes from BC's runs: its status says so, not "0 finished"."""
+    agg = agg_frame([
+        ("hz1-transfer", "BC", "mean_reward", 2, -0.3, 0.01, -0.31, -0.29),
+        ("hz1-transfer", "BC (D)", "mean_reward", 2, -0.4, 0.01, -0.41, -0.39),
+    ])
+    runs = pd.DataFrame([{
+        "run_id": f"bc{rep}", "task_id": "hz1-transfer", "method": "BC", "rep": rep,
+        "status": "finished", "wall_time": 10.0, "sim_steps": 100, "vehicle_steps": 1000,
+        "manifest_path": f"runs/bc{rep}/manifest.json", "command": "python -m benchmark run",
+    } for rep in range(2)])
+    page = render(tmp_path, agg=agg, runs=runs)["tasks/hz1-transfer.html"].decode()
+    assert "from BC&#39;s runs (2 finished, 0 failed)" in page
+    assert page.count(">2 finished, 0 failed<") == 1  # BC's own row
+    assert "0 finished" not in page
+
+
 def test_claim_reversed_and_only_paper_tasks_count(tmp_path: Path) -> None:
     agg = agg_frame([
         ("hz1-trajectory", "PS-AIRL", "rmse_position", 3, 12.1, 1.0, 10.2, 14.0),

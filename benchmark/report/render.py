@@ -609,6 +609,12 @@ def _run_links(runs: pd.DataFrame, prefix: str) -> tuple[RunLink, ...]:
     return tuple(out)
 
 
+def _source_method(label: str) -> str:
+    """The method whose runs report a row label: ``"BC (D)"`` -> ``"BC"``; others unchanged."""
+    base, sep, tail = label.rpartition(" (")
+    return base if sep and base and tail.endswith(")") else label
+
+
 def _build_task_view(
     task_id: str,
     slug: str,
@@ -630,8 +636,18 @@ def _build_task_view(
     # Task pages live one folder below the site root.
     prefix = "../" + link_prefix
     rows = []
+    run_methods = set(task_runs["method"])
     for m in methods:
         mr = task_runs[task_runs["method"] == m]
+        # A row such as "BC (D)" is a second row reported by BC's runs (dynamics transfer
+        # scores the directly applied policy beside the retrained one). It has no runs under
+        # its own label, so its status names the runs it comes from instead of "0 finished";
+        # their cost is shown once, on the source row.
+        source = _source_method(m) if mr.empty else m
+        status = _counts_text(mr["status"].value_counts().to_dict())
+        if source != m and source in run_methods:
+            src = task_runs[task_runs["method"] == source]
+            status = f"from {source}'s runs ({_counts_text(src['status'].value_counts().to_dict())})"
         fin = mr[mr["status"] == "finished"]
         wall = pd.to_numeric(fin["wall_time"], errors="coerce")
         vsteps = pd.to_numeric(fin["vehicle_steps"], errors="coerce")
@@ -645,7 +661,7 @@ def _build_task_view(
             method_href=f"../index.html#{method_slugs[m]}",
             reference=is_reference(methods_meta, m),
             cells=tuple(_html_cell(stats.get((task_id, m, x)), x, m in best[x]) for x in metrics),
-            status=_counts_text(mr["status"].value_counts().to_dict()),
+            status=status,
             n_finished=len(fin),
             wall_time=_number_cell(_float_or_none(wall.mean()), ".1f", " s"),
             sim_steps=_number_cell(
