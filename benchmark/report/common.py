@@ -94,6 +94,15 @@ def format_value(value: float, fmt: str) -> str:
     return text
 
 
+def format_std(st: Stat, fmt: str) -> str:
+    """The sample sd of a cell as text, or ``""`` for a single seed, which has none.
+
+    Every table prints ``mean ± sd`` only when this is not empty, so a one-seed cell shows
+    its value alone rather than a misleading ``± 0.000``.
+    """
+    return "" if st.n == 1 else format_value(st.std, fmt)
+
+
 def data_value(value: float | None) -> str:
     """Sort key of an HTML cell: a JavaScript-parsable number, or "" for a missing value."""
     if value is None or math.isnan(value):

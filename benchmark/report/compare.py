@@ -42,6 +42,7 @@ from benchmark.report.common import (
     Stat,
     StatIndex,
     data_value,
+    format_std,
     format_value,
     order_methods,
     paper_dataset_name,
@@ -224,7 +225,7 @@ def _ours_cell(st: Stat | None, fmt: str) -> OursCell:
     if st is None:
         return OursCell(missing=True)
     return OursCell(False, data_value(st.mean), format_value(st.mean, fmt),
-                    format_value(st.std, fmt), format_value(st.ci_low, fmt),
+                    format_std(st, fmt), format_value(st.ci_low, fmt),
                     format_value(st.ci_high, fmt), st.n)
 
 

@@ -51,6 +51,7 @@ from benchmark.report.common import (
     Meta,
     Stat,
     data_value,
+    format_std,
     format_value,
     is_reference,
     latex_escape,
@@ -247,7 +248,6 @@ class TexCell:
     mean: str = ""
     std: str = ""
     best: bool = False
-    n: int = 0  # seeds behind the cell: one seed has no sample sd, so none is printed
 
 
 @dataclass(frozen=True)
@@ -331,8 +331,8 @@ def _build_tex_table(
                 fmt = get_metric(metric).fmt
                 ns.append(st.n)
                 cells.append(TexCell(
-                    False, format_value(st.mean, fmt), format_value(st.std, fmt),
-                    m in best[(t, metric)], st.n,
+                    False, format_value(st.mean, fmt), format_std(st, fmt),
+                    m in best[(t, metric)],
                 ))
         ref = is_reference(methods_meta, m)
         rows.append(TexRow(m, ref, ref and not seen_reference and bool(rows), tuple(cells)))
@@ -636,18 +636,19 @@ def _build_task_view(
     # Task pages live one folder below the site root.
     prefix = "../" + link_prefix
     rows = []
-    run_methods = set(task_runs["method"])
+    status_of = {str(k): _counts_text(g["status"].value_counts().to_dict())
+                 for k, g in task_runs.groupby("method")}
     for m in methods:
         mr = task_runs[task_runs["method"] == m]
         # A row such as "BC (D)" is a second row reported by BC's runs (dynamics transfer
         # scores the directly applied policy beside the retrained one). It has no runs under
         # its own label, so its status names the runs it comes from instead of "0 finished";
         # their cost is shown once, on the source row.
-        source = _source_method(m) if mr.empty else m
-        status = _counts_text(mr["status"].value_counts().to_dict())
-        if source != m and source in run_methods:
-            src = task_runs[task_runs["method"] == source]
-            status = f"from {source}'s runs ({_counts_text(src['status'].value_counts().to_dict())})"
+        source = _source_method(m)
+        if m not in status_of and source in status_of:
+            status = f"from {source}'s runs ({status_of[source]})"
+        else:
+            status = status_of.get(m, _counts_text({}))
         fin = mr[mr["status"] == "finished"]
         wall = pd.to_numeric(fin["wall_time"], errors="coerce")
         vsteps = pd.to_numeric(fin["vehicle_steps"], errors="coerce")
