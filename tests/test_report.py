@@ -676,6 +676,30 @@ def test_a_second_row_of_a_run_names_the_runs_it_comes_from(tmp_path: Path) -> N
     assert "0 finished" not in page
 
 
+def test_reward_protocol_pages_say_why_vehicle_steps_are_missing(tmp_path: Path) -> None:
+    """Reward-protocol runs record no evaluation vehicle-steps: the page says so, not a bare --."""
+    agg = agg_frame([
+        ("hz1-transfer", "BC", "mean_reward", 1, -0.3, 0.0, -0.3, -0.3),
+        ("hz1-reward", "BC", "mean_reward", 1, -0.3, 0.0, -0.3, -0.3),
+        ("hz1-trajectory", "BC", "rmse_position", 1, 12.0, 0.0, 12.0, 12.0),
+    ])
+    runs = pd.DataFrame([{
+        "run_id": f"bc-{task}", "task_id": task, "method": "BC", "rep": 0,
+        "status": "finished", "wall_time": 10.0, "sim_steps": 100,
+        "vehicle_steps": 1000 if task == "hz1-trajectory" else None,
+        "manifest_path": f"runs/bc-{task}/manifest.json", "command": "python -m benchmark run",
+    } for task in ("hz1-transfer", "hz1-reward", "hz1-trajectory")])
+    files = render(tmp_path, agg=agg, runs=runs)
+    why = "does not count vehicle-steps (only the trajectory protocol's does)"
+    transfer = files["tasks/hz1-transfer.html"].decode()
+    assert why in transfer and "includes retraining the policy under the new dynamics" in transfer
+    reward = files["tasks/hz1-reward.html"].decode()
+    assert why in reward and "retraining" not in reward
+    trajectory = files["tasks/hz1-trajectory.html"].decode()
+    assert "does not count vehicle-steps" not in trajectory
+    assert "100 veh-steps/s" in trajectory  # 1000 vehicle-steps over 10 s of wall time
+
+
 def test_claim_reversed_and_only_paper_tasks_count(tmp_path: Path) -> None:
     agg = agg_frame([
         ("hz1-trajectory", "PS-AIRL", "rmse_position", 3, 12.1, 1.0, 10.2, 14.0),
