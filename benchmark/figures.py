@@ -433,6 +433,57 @@ def ground_truth_reward(v_l: float = 0.0, red_light: bool = False) -> RewardFn:
     return fn
 
 
+#: Speeds (m/s) marked on the desired-speed curve (leaders) and drawn in its reward slices
+#: (own speeds): standing, half the speed limit, the limit.
+DESIRED_SPEED_LEADERS: tuple[float, ...] = (0.0, 5.5, 11.0)
+
+
+def desired_speed_figure(gaps: np.ndarray = DEFAULT_GAPS) -> Figure:
+    """The reconstructed v_des over gap, and the reward over gap at fixed own speeds.
+
+    Left: ``v_des`` behind a leader and behind a red stop line (:func:`benchmark.reward.desired`).
+    Behind a leader it does not depend on the leader's speed (it is Newell's
+    ``(g - S0) / tau_h``), so one curve serves them all; each leader speed of
+    :data:`DESIRED_SPEED_LEADERS` is marked where ``v_des`` equals it, at its safe gap. Right:
+    the reward behind a stopped leader for a vehicle at each of those speeds: slices of the
+    ``reward_truth_vl0`` heatmap, easier to read off than its colours.
+    """
+    from benchmark.reward import S0, TAU_H, V_MAX, desired, reward_from, safe_gap
+
+    g = np.asarray(gaps, dtype=np.float64)
+    zero = np.zeros_like(g)
+    with style():
+        fig = new_figure(8.0, 3.0)
+        left, right = fig.subplots(1, 2, squeeze=False)[0]
+        for v_l in DESIRED_SPEED_LEADERS:
+            # v_des is the same for every leader speed: draw it once, check that it is.
+            v_des, _ = desired(zero, np.full_like(g, v_l), g)
+            if v_l == DESIRED_SPEED_LEADERS[0]:
+                left.plot(g, v_des, color="tab:blue",
+                          label=f"leader: (g - {S0:g} m) / {TAU_H:g} s")
+                first = v_des
+            elif not np.allclose(v_des, first):
+                raise AssertionError("v_des behind a leader depends on the leader's speed")
+        marks = np.array([float(safe_gap(v)) for v in DESIRED_SPEED_LEADERS])
+        left.plot(marks, DESIRED_SPEED_LEADERS, "o", color="tab:blue", markersize=4,
+                  label="v_des = v_l at g_safe(v_l)")
+        v_red, _ = desired(zero, zero, g, np.ones(g.shape, bool))
+        left.plot(g, v_red, color="tab:red", linestyle="--",
+                  label=f"red stop line: g / {TAU_H:g} s")
+        left.set_xlabel("gap g (m; to a stop line: distance minus 2 m)")
+        left.set_ylabel("desired speed v_des (m/s)")
+        left.set_ylim(-0.3, V_MAX + 0.5)
+        left.set_title("Desired speed, clipped to [0, v_max]")
+        left.legend(loc="lower right", frameon=False)
+        for v in DESIRED_SPEED_LEADERS:
+            right.plot(g, reward_from(np.full_like(g, v), zero, g), label=f"own speed {v:g} m/s")
+        right.set_xlabel("gap g to a stopped leader (m)")
+        right.set_ylabel("reward r")
+        right.set_title("Reward behind a stopped leader")
+        right.legend(loc="lower right", frameon=False)
+    return fig
+
+
 def reward_heatmap(fn: RewardFn, speeds: np.ndarray, gaps: np.ndarray, title: str, *,
                    vmin: float | None = None, vmax: float | None = None,
                    label: str = "reward") -> Figure:
@@ -766,6 +817,17 @@ def _ground_truth_svgs() -> tuple[tuple[str, str, str, str, bytes], ...]:
                        "reward-recovery protocol are drawn on the same axes.")
             out.append((name, f"reward_truth_{tag}", f"Ground-truth reward ({what})",
                         caption, data))
+        name = "reward_truth_vdes.svg"
+        data = save_svg(desired_speed_figure(), Path(tmp) / name).read_bytes()
+        out.append((name, "reward_truth_vdes",
+                    "Ground-truth desired speed v_des, and reward slices",
+                    "The reconstructed desired speed (benchmark.reward.desired) over gap. "
+                    "Behind a leader it closes the gap to the leader's safe gap "
+                    "g_safe(v_l) = 3 m + 2 s x v_l in 2 s, which makes it (g - 3 m) / 2 s "
+                    "whatever the leader's speed (dots: v_des = v_l at g_safe(v_l)); before a "
+                    "red stop line it is gap / 2 s. Right: the reward over gap behind a stopped "
+                    "leader at three own speeds (slices of the stopped-leader heatmap); standing "
+                    "in a queue at the 3 m standstill gap costs nothing.", data))
     return tuple(out)
 
 
@@ -854,8 +916,8 @@ def expert_quality_notes(runs: Sequence[StoredRun]) -> list[str]:
 
 __all__ = [
     "CASE_STUDY_VEHICLES", "DEFAULT_GAPS", "DEFAULT_OBSTACLE_SPEEDS", "DEFAULT_SPEEDS",
-    "STYLE", "StoredRun", "calibration_figure", "expert_quality_notes", "ground_truth_figures",
-    "ground_truth_reward", "learned_reward_figure",
+    "DESIRED_SPEED_LEADERS", "STYLE", "StoredRun", "calibration_figure", "desired_speed_figure",
+    "expert_quality_notes", "ground_truth_figures", "ground_truth_reward", "learned_reward_figure",
     "load_run", "method_color", "position_time_figure", "read_calibration_curve",
     "read_diagnostics", "reward_heatmap", "rmse_time_figure", "save_svg", "select_vehicles",
     "style", "task_figures", "training_figure", "training_keys",

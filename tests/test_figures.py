@@ -207,7 +207,8 @@ def test_task_figures_from_stored_runs(rendered: tuple[Path, F.TaskFigures]) -> 
                                              "training"]
     assert made.notes == ()
     assert sorted(p.name for p in folder.iterdir()) == sorted(
-        [f.path for f in made.figures] + ["reward_truth_vl0.svg", "reward_truth_vl11.svg", "reward_truth_red.svg"])
+        [f.path for f in made.figures] + ["reward_truth_vl0.svg", "reward_truth_vl11.svg",
+                                          "reward_truth_red.svg", "reward_truth_vdes.svg"])
     by_key = {f.key: f for f in made.figures}
     # The paper's case-study vehicles are all present in this flow.
     assert "vehicles 20, 40, 60, 80, 100 (the paper's case-study vehicles)" in \
@@ -234,12 +235,40 @@ def test_missing_demonstrations_are_a_note_not_an_error(
 
 def test_reward_recovery_tasks_get_the_ground_truth(tmp_path: Path) -> None:
     made = F.task_figures("r", "reward-recovery", [], tmp_path)
-    assert [f.path for f in made.figures] == ["reward_truth_vl0.svg", "reward_truth_vl11.svg", "reward_truth_red.svg"]
+    assert [f.path for f in made.figures] == ["reward_truth_vl0.svg", "reward_truth_vl11.svg",
+                                              "reward_truth_red.svg", "reward_truth_vdes.svg"]
     assert "behind a leader at v_l = 0 m/s (stopped)" in made.figures[0].caption
     assert "red stop line" in made.figures[2].caption and "no minimum-gap term" in \
         made.figures[2].caption
+    assert "(g - 3 m) / 2 s whatever the leader's speed" in made.figures[3].caption
     # No runs, no other figure; other protocols get none at all.
     assert F.task_figures("x", "trajectory", [], tmp_path / "x").figures == ()
+
+
+def test_desired_speed_figure_draws_the_reward_module() -> None:
+    """The v_des plot the issue asks for draws benchmark.reward's own functions, not a copy."""
+    from benchmark.reward import desired, reward_from, safe_gap
+
+    fig = F.desired_speed_figure()
+    left, right = fig.axes
+    g = F.DEFAULT_GAPS
+    zero = np.zeros_like(g)
+    curves = {line.get_label(): line for line in left.get_lines()}
+    leader = curves["leader: (g - 3 m) / 2 s"]
+    for v_l in (0.0, 5.5, 11.0):  # one curve for any leader speed (Newell's form)
+        np.testing.assert_allclose(leader.get_ydata(), desired(zero, np.full_like(g, v_l), g)[0])
+    np.testing.assert_allclose(curves["red stop line: g / 2 s"].get_ydata(),
+                               np.clip(g / 2.0, 0.0, 11.0))
+    dots = curves["v_des = v_l at g_safe(v_l)"]
+    np.testing.assert_allclose(dots.get_xdata(), safe_gap(np.array([0.0, 5.5, 11.0])))
+    np.testing.assert_allclose(dots.get_ydata(), [0.0, 5.5, 11.0])
+    for line, v in zip(right.get_lines(), (0.0, 5.5, 11.0), strict=True):
+        assert line.get_label() == f"own speed {v:g} m/s"
+        np.testing.assert_allclose(line.get_ydata(), reward_from(np.full_like(g, v), zero, g))
+    # Standing in a queue at the standstill gap costs nothing; far from it at 0 m/s costs 1.
+    standing = right.get_lines()[0].get_ydata()
+    assert standing[np.searchsorted(g, 3.0)] == pytest.approx(0.0)
+    assert standing[-1] == pytest.approx(-1.0)
 
 
 def test_reward_recovery_tasks_draw_each_learned_reward_beside_the_truth(tmp_path: Path) -> None:
