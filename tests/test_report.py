@@ -528,7 +528,13 @@ def test_table2_and_3_conventions(tmp_path: Path) -> None:
     assert r"Expert & 0.000 $\pm$ 0.001 & -- \\" in t2
     # CFM-RS declares trajectory only; methods without a "protocols" key are not listed.
     assert r"\textit{not applicable:} CFM-RS." in t2
+    # ... and why, as the paper gives it (the issue: "say so in the table").
+    assert "As in the paper, calibrated car-following models are not scored here" in t2
+    assert "a maximum acceleration of 10 m/s per s" in t2
+    page = files["tasks/hz1-reward.html"].decode()
+    assert "Not applicable to this protocol: CFM-RS. As in the paper, calibrated" in page
     t3 = files["table3_dynamics_transfer.tex"].decode()
+    assert "nor do they learn a reward to retrain a policy on." in t3
     assert r"Method & HZ-1 \\" in t3 and "GD" not in t3.split(r"\caption")[0]
     assert "GD (gd-transfer) is not available: GD transfer not ported." in t3
 

@@ -29,6 +29,21 @@ PROTOCOL_TITLES: dict[str, str] = {
     "dynamics-transfer": "Dynamics transfer",
 }
 
+#: Why a protocol leaves methods out, printed after its "not applicable" list. The paper
+#: (Sec. 5.3 and 5.4) leaves the calibrated car-following models out of both reward
+#: protocols; the methods say so by their ``protocols``, and this says why.
+NOT_APPLICABLE_WHY: dict[str, str] = {
+    "reward-recovery": (
+        "As in the paper, calibrated car-following models are not scored here: fitted to the "
+        "trajectories of a reward-optimal expert they take unreal parameters (the paper's "
+        "example: a maximum acceleration of 10 m/s per s) and cannot recover the policy "
+        "vehicles follow."
+    ),
+    "dynamics-transfer": (
+        "As in the paper, calibrated car-following models are not scored here, for the reason "
+        "given for reward recovery; nor do they learn a reward to retrain a policy on."
+    ),
+}
 
 # --------------------------------------------------------------------------------------------
 # Escaping and formatting

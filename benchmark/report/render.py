@@ -45,6 +45,7 @@ from benchmark.metric_registry import MetricSpec, get_metric
 from benchmark.report.aggregate import AGG_COLUMNS
 from benchmark.report.common import (
     MISSING,
+    NOT_APPLICABLE_WHY,
     PROTOCOL_ORDER,
     PROTOCOL_TITLES,
     LatexSafe,
@@ -282,6 +283,7 @@ class TexTable:
     n_max: int
     unavailable_notes: tuple[str, ...]
     not_applicable: tuple[str, ...]
+    not_applicable_why: str
 
 
 def _build_tex_table(
@@ -348,6 +350,7 @@ def _build_tex_table(
         f"{str(tasks_meta[t].get('unavailable_reason') or 'no reason given').rstrip('.')}."
         for t in proto_tasks if t not in task_set
     )
+    not_applicable = tuple(_not_applicable(methods_meta, spec.protocol, methods))
     return TexTable(
         spec=spec,
         env="table*" if spec.wide else "table",
@@ -360,7 +363,8 @@ def _build_tex_table(
         n_min=min(ns) if ns else 0,
         n_max=max(ns) if ns else 0,
         unavailable_notes=unavailable,
-        not_applicable=tuple(_not_applicable(methods_meta, spec.protocol, methods)),
+        not_applicable=not_applicable,
+        not_applicable_why=NOT_APPLICABLE_WHY.get(spec.protocol, "") if not_applicable else "",
     )
 
 
@@ -454,6 +458,7 @@ class TaskView:
     metrics: tuple[MetricHeader, ...]
     rows: tuple[TaskRow, ...]
     not_applicable: tuple[str, ...]
+    not_applicable_why: str
     figures: tuple[FigureView, ...]
     figure_notes: tuple[str, ...]
 
@@ -673,6 +678,7 @@ def _build_task_view(
             commands=commands,
         ))
     protocol = str(meta.get("protocol", ""))
+    not_applicable = tuple(_not_applicable(methods_meta, protocol, methods)) if protocol else ()
     table = meta.get("paper_table")
     return TaskView(
         task_id=task_id,
@@ -690,7 +696,8 @@ def _build_task_view(
         paper_table=str(table) if isinstance(table, int) and not isinstance(table, bool) else "",
         metrics=tuple(_metric_header(x) for x in metrics),
         rows=tuple(rows),
-        not_applicable=tuple(_not_applicable(methods_meta, protocol, methods)) if protocol else (),
+        not_applicable=not_applicable,
+        not_applicable_why=NOT_APPLICABLE_WHY.get(protocol, "") if not_applicable else "",
         figures=tuple(FigureView(f.title, f.caption, f"{quote(slug)}/{quote(f.path, safe='/')}")
                       for f in figures.figures),
         figure_notes=tuple(figures.notes),
