@@ -455,15 +455,10 @@ def desired_speed_figure(gaps: np.ndarray = DEFAULT_GAPS) -> Figure:
     with style():
         fig = new_figure(8.0, 3.0)
         left, right = fig.subplots(1, 2, squeeze=False)[0]
-        for v_l in DESIRED_SPEED_LEADERS:
-            # v_des is the same for every leader speed: draw it once, check that it is.
-            v_des, _ = desired(zero, np.full_like(g, v_l), g)
-            if v_l == DESIRED_SPEED_LEADERS[0]:
-                left.plot(g, v_des, color="tab:blue",
-                          label=f"leader: (g - {S0:g} m) / {TAU_H:g} s")
-                first = v_des
-            elif not np.allclose(v_des, first):
-                raise AssertionError("v_des behind a leader depends on the leader's speed")
+        # v_des behind a leader does not depend on its speed (the tests check it for each of
+        # DESIRED_SPEED_LEADERS), so one curve, drawn for a stopped leader, serves them all.
+        v_des, _ = desired(zero, zero, g)
+        left.plot(g, v_des, color="tab:blue", label=f"leader: (g - {S0:g} m) / {TAU_H:g} s")
         marks = np.array([float(safe_gap(v)) for v in DESIRED_SPEED_LEADERS])
         left.plot(marks, DESIRED_SPEED_LEADERS, "o", color="tab:blue", markersize=4,
                   label="v_des = v_l at g_safe(v_l)")

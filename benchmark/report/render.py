@@ -364,7 +364,7 @@ def _build_tex_table(
         n_max=max(ns) if ns else 0,
         unavailable_notes=unavailable,
         not_applicable=not_applicable,
-        not_applicable_why=NOT_APPLICABLE_WHY.get(spec.protocol, "") if not_applicable else "",
+        not_applicable_why=NOT_APPLICABLE_WHY.get(spec.protocol, ""),
     )
 
 
@@ -697,7 +697,7 @@ def _build_task_view(
         metrics=tuple(_metric_header(x) for x in metrics),
         rows=tuple(rows),
         not_applicable=not_applicable,
-        not_applicable_why=NOT_APPLICABLE_WHY.get(protocol, "") if not_applicable else "",
+        not_applicable_why=NOT_APPLICABLE_WHY.get(protocol, ""),
         figures=tuple(FigureView(f.title, f.caption, f"{quote(slug)}/{quote(f.path, safe='/')}")
                       for f in figures.figures),
         figure_notes=tuple(figures.notes),
