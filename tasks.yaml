@@ -7,6 +7,13 @@
 #   id          `<dataset>/<name>-v<N>` (the mapping key); the prefix equals `dataset`.
 #               Never change what a published id means: add `-v1` instead.
 #   dataset     benchmark/datasets.py (hz1 hz2 hz3 gd la) or a built-in scenario (tiny).
+#   control     ceiling  the paper's semantics (CityFlow's getNextSpeed): an action is a desired
+#                        speed that SUMO's safety layer caps (no-collision speed, red lights,
+#                        right of way, the dynamics); see benchmark/env/core.py. The -v1 tasks.
+#               direct   the action is applied as is, SUMO's checks off: collisions and red
+#                        lights are counted, not prevented (beyond the paper). The -v0 tasks.
+#               A task that does not say means direct, so older files keep their meaning;
+#               the defaults below say ceiling, so every -v0 task here states direct.
 #   protocol    trajectory        imitate expert trajectories; RMSE of position and speed
 #                                 (paper Table 1).
 #               reward-recovery   the expert optimises the hand-crafted reward; score is the
@@ -29,8 +36,9 @@
 # `defaults` is merged under every task: task keys win, nested mappings merge key by key,
 # lists are replaced whole. Tasks below only state what differs from the defaults.
 #
-# ci budget: every ci run is capped by wall_time; summed over all tasks and seeds the caps
-# stay under 15 minutes on 2 cores (tests/test_tasks.py checks it). Keep it so when adding
+# ci budget: every ci run is capped by wall_time; summed over the tasks and seeds of one
+# control track (ceiling or direct) the caps stay under 15 minutes on 2 cores
+# (tests/test_tasks.py checks it). Keep it so when adding
 # tasks: short horizons (300 s on HZ, 200 s on the larger gd/la networks), 2 seeds.
 # The tiny scenario's flow lasts 240 s, which bounds its horizons.
 #
@@ -41,6 +49,7 @@ schema_version: 1
 base_seed: 20210819
 
 defaults:
+  control: ceiling
   step_length: 1.0
   dynamics: {accel: 2.0, decel: 4.0}
   metrics:
@@ -54,6 +63,7 @@ defaults:
 tasks:
   # ---- Paper Table 1: trajectory imitation (RMSE of position and speed) -----------------
   hz1/trajectory-v0:
+    control: direct
     dataset: hz1
     protocol: trajectory
     expert: idm
@@ -61,6 +71,7 @@ tasks:
     paper: {table: 1, column: HZ-1}
 
   hz2/trajectory-v0:
+    control: direct
     dataset: hz2
     protocol: trajectory
     expert: idm
@@ -68,6 +79,7 @@ tasks:
     paper: {table: 1, column: HZ-2}
 
   hz3/trajectory-v0:
+    control: direct
     dataset: hz3
     protocol: trajectory
     expert: idm
@@ -75,6 +87,7 @@ tasks:
     paper: {table: 1, column: HZ-3}
 
   gd/trajectory-v0:
+    control: direct
     dataset: gd
     protocol: trajectory
     expert: idm
@@ -85,6 +98,7 @@ tasks:
       ci:    {horizon: 200, sim_steps: 1000, wall_time: 70}
 
   la/trajectory-v0:
+    control: direct
     dataset: la
     protocol: trajectory
     expert: idm
@@ -97,6 +111,7 @@ tasks:
 
   # ---- Paper Table 2: reward recovery (true reward reached by the learned policy) -------
   hz1/reward-recovery-v0:
+    control: direct
     dataset: hz1
     protocol: reward-recovery
     expert: reward-optimal
@@ -105,6 +120,7 @@ tasks:
     metrics: {primary: [mean_reward]}
 
   hz2/reward-recovery-v0:
+    control: direct
     dataset: hz2
     protocol: reward-recovery
     expert: reward-optimal
@@ -113,6 +129,7 @@ tasks:
     metrics: {primary: [mean_reward]}
 
   hz3/reward-recovery-v0:
+    control: direct
     dataset: hz3
     protocol: reward-recovery
     expert: reward-optimal
@@ -121,6 +138,7 @@ tasks:
     metrics: {primary: [mean_reward]}
 
   gd/reward-recovery-v0:
+    control: direct
     dataset: gd
     protocol: reward-recovery
     expert: reward-optimal
@@ -133,6 +151,7 @@ tasks:
 
   # ---- Paper Table 3: dynamics transfer (train at 2/4 m/s^2, evaluate at 5/5) ----------
   hz1/dynamics-transfer-v0:
+    control: direct
     dataset: hz1
     protocol: dynamics-transfer
     expert: reward-optimal
@@ -142,6 +161,7 @@ tasks:
     metrics: {primary: [mean_reward]}
 
   hz2/dynamics-transfer-v0:
+    control: direct
     dataset: hz2
     protocol: dynamics-transfer
     expert: reward-optimal
@@ -151,6 +171,7 @@ tasks:
     metrics: {primary: [mean_reward]}
 
   hz3/dynamics-transfer-v0:
+    control: direct
     dataset: hz3
     protocol: dynamics-transfer
     expert: reward-optimal
@@ -160,6 +181,7 @@ tasks:
     metrics: {primary: [mean_reward]}
 
   gd/dynamics-transfer-v0:
+    control: direct
     dataset: gd
     protocol: dynamics-transfer
     expert: reward-optimal
@@ -173,6 +195,7 @@ tasks:
 
   # ---- Sanity tasks (not in the paper) -------------------------------------------------
   tiny/trajectory-v0:
+    control: direct
     dataset: tiny
     protocol: trajectory
     expert: idm
@@ -183,6 +206,7 @@ tasks:
       paper: {horizon: 240, sim_steps: 60000, wall_time: 3600}
 
   tiny/reward-recovery-v0:
+    control: direct
     dataset: tiny
     protocol: reward-recovery
     expert: reward-optimal
@@ -194,6 +218,7 @@ tasks:
       paper: {horizon: 240, sim_steps: 60000, wall_time: 3600}
 
   tiny/dynamics-transfer-v0:
+    control: direct
     dataset: tiny
     protocol: dynamics-transfer
     expert: reward-optimal
@@ -206,6 +231,7 @@ tasks:
       paper: {horizon: 240, sim_steps: 60000, wall_time: 3600}
 
   tiny/krauss-sanity-v0:
+    control: direct
     dataset: tiny
     protocol: trajectory
     expert: krauss-sanity
@@ -216,12 +242,14 @@ tasks:
       paper: {horizon: 240, sim_steps: 60000, wall_time: 3600}
 
   hz3/krauss-sanity-v0:
+    control: direct
     dataset: hz3
     protocol: trajectory
     expert: krauss-sanity
     description: "HZ-3 calibration-recovery check; expert: Krauss, which calibration can match."
 
   hz1/idm-hetero-v0:
+    control: direct
     dataset: hz1
     protocol: trajectory
     expert: idm-hetero
@@ -229,6 +257,7 @@ tasks:
 
   # ---- Real trajectories (the paper's LA data; needs the NGSIM file) --------------------
   la-ngsim/trajectory-v0:
+    control: direct
     dataset: la-ngsim
     protocol: trajectory
     expert: ngsim
@@ -238,3 +267,155 @@ tasks:
       smoke: {horizon: 10, sim_steps: 300}
       ci:    {horizon: 60, sim_steps: 3000, wall_time: 25}
       paper: {horizon: 1800, sim_steps: 5000000}
+
+  # ---- Ceiling control (-v1): the paper's Tables 1-3 under the paper's semantics -------
+  # Same tasks as -v0 above, but a policy's speed is a ceiling under SUMO's safety layer
+  # (defaults.control). These are the paper tables, `nox -s benchmark` and the paper profile.
+  hz1/trajectory-v1:
+    dataset: hz1
+    protocol: trajectory
+    expert: idm
+    description: "HZ-1 trajectory imitation; expert: homogeneous IDM (paper Table 1); ceiling control (the paper's semantics)."
+    paper: {table: 1, column: HZ-1}
+
+  hz2/trajectory-v1:
+    dataset: hz2
+    protocol: trajectory
+    expert: idm
+    description: "HZ-2 trajectory imitation; expert: homogeneous IDM (paper Table 1); ceiling control (the paper's semantics)."
+    paper: {table: 1, column: HZ-2}
+
+  hz3/trajectory-v1:
+    dataset: hz3
+    protocol: trajectory
+    expert: idm
+    description: "HZ-3 trajectory imitation; expert: homogeneous IDM (paper Table 1); ceiling control (the paper's semantics)."
+    paper: {table: 1, column: HZ-3}
+
+  gd/trajectory-v1:
+    dataset: gd
+    protocol: trajectory
+    expert: idm
+    description: "GD 4x4 trajectory imitation; expert: homogeneous IDM (paper Table 1); ceiling control (the paper's semantics)."
+    paper: {table: 1, column: GD}
+    profiles:  # 16 signals and ~5x the vehicles of HZ: shorter horizons keep ci in budget
+      smoke: {horizon: 30, sim_steps: 150}
+      ci:    {horizon: 200, sim_steps: 1000, wall_time: 70}
+
+  la/trajectory-v1:
+    dataset: la
+    protocol: trajectory
+    expert: idm
+    description: "LA 1x4 arterial trajectory imitation; expert: homogeneous IDM (paper Table 1); ceiling control (the paper's semantics)."
+    paper: {table: 1, column: LA}
+    profiles:  # the LA flow spans 32 min, hence the 1920 s paper horizon
+      smoke: {horizon: 30, sim_steps: 150}
+      ci:    {horizon: 200, sim_steps: 1000, wall_time: 70}
+      paper: {horizon: 1920}
+
+  hz1/reward-recovery-v1:
+    dataset: hz1
+    protocol: reward-recovery
+    expert: reward-optimal
+    description: "HZ-1 reward recovery; expert optimises the hand-crafted reward (paper Table 2); ceiling control (the paper's semantics)."
+    paper: {table: 2, column: HZ-1}
+    metrics: {primary: [mean_reward]}
+
+  hz2/reward-recovery-v1:
+    dataset: hz2
+    protocol: reward-recovery
+    expert: reward-optimal
+    description: "HZ-2 reward recovery; expert optimises the hand-crafted reward (paper Table 2); ceiling control (the paper's semantics)."
+    paper: {table: 2, column: HZ-2}
+    metrics: {primary: [mean_reward]}
+
+  hz3/reward-recovery-v1:
+    dataset: hz3
+    protocol: reward-recovery
+    expert: reward-optimal
+    description: "HZ-3 reward recovery; expert optimises the hand-crafted reward (paper Table 2); ceiling control (the paper's semantics)."
+    paper: {table: 2, column: HZ-3}
+    metrics: {primary: [mean_reward]}
+
+  gd/reward-recovery-v1:
+    dataset: gd
+    protocol: reward-recovery
+    expert: reward-optimal
+    description: "GD 4x4 reward recovery; expert optimises the hand-crafted reward (paper Table 2); ceiling control (the paper's semantics)."
+    paper: {table: 2, column: GD}
+    metrics: {primary: [mean_reward]}
+    profiles:
+      smoke: {horizon: 30, sim_steps: 150}
+      ci:    {horizon: 200, sim_steps: 1000, wall_time: 70}
+
+  hz1/dynamics-transfer-v1:
+    dataset: hz1
+    protocol: dynamics-transfer
+    expert: reward-optimal
+    description: "HZ-1 reward under new dynamics (accel/decel 2/4 -> 5/5 m/s^2; paper Table 3); ceiling control (the paper's semantics)."
+    paper: {table: 3, column: HZ-1}
+    transfer_dynamics: {accel: 5.0, decel: 5.0}
+    metrics: {primary: [mean_reward]}
+
+  hz2/dynamics-transfer-v1:
+    dataset: hz2
+    protocol: dynamics-transfer
+    expert: reward-optimal
+    description: "HZ-2 reward under new dynamics (accel/decel 2/4 -> 5/5 m/s^2; paper Table 3); ceiling control (the paper's semantics)."
+    paper: {table: 3, column: HZ-2}
+    transfer_dynamics: {accel: 5.0, decel: 5.0}
+    metrics: {primary: [mean_reward]}
+
+  hz3/dynamics-transfer-v1:
+    dataset: hz3
+    protocol: dynamics-transfer
+    expert: reward-optimal
+    description: "HZ-3 reward under new dynamics (accel/decel 2/4 -> 5/5 m/s^2; paper Table 3); ceiling control (the paper's semantics)."
+    paper: {table: 3, column: HZ-3}
+    transfer_dynamics: {accel: 5.0, decel: 5.0}
+    metrics: {primary: [mean_reward]}
+
+  gd/dynamics-transfer-v1:
+    dataset: gd
+    protocol: dynamics-transfer
+    expert: reward-optimal
+    description: "GD 4x4 reward under new dynamics (accel/decel 2/4 -> 5/5 m/s^2; paper Table 3); ceiling control (the paper's semantics)."
+    paper: {table: 3, column: GD}
+    transfer_dynamics: {accel: 5.0, decel: 5.0}
+    metrics: {primary: [mean_reward]}
+    profiles:
+      smoke: {horizon: 30, sim_steps: 150}
+      ci:    {horizon: 200, sim_steps: 1000, wall_time: 70}
+
+  tiny/trajectory-v1:
+    dataset: tiny
+    protocol: trajectory
+    expert: idm
+    description: "Tiny built-in scenario, trajectory imitation of IDM: fast end-to-end check under ceiling control."
+    profiles:  # the tiny flow lasts 4 min (80 vehicles): ci and paper run all of it
+      smoke: {horizon: 30, sim_steps: 150}
+      ci:    {horizon: 240, sim_steps: 2400, wall_time: 25}
+      paper: {horizon: 240, sim_steps: 60000, wall_time: 3600}
+
+  tiny/reward-recovery-v1:
+    dataset: tiny
+    protocol: reward-recovery
+    expert: reward-optimal
+    description: "Tiny scenario, reward recovery: fast end-to-end check of the reward protocols under ceiling control."
+    metrics: {primary: [mean_reward]}
+    profiles:
+      smoke: {horizon: 30, sim_steps: 150}
+      ci:    {horizon: 120, sim_steps: 1200, wall_time: 25}
+      paper: {horizon: 240, sim_steps: 60000, wall_time: 3600}
+
+  tiny/dynamics-transfer-v1:
+    dataset: tiny
+    protocol: dynamics-transfer
+    expert: reward-optimal
+    description: "Tiny scenario, dynamics transfer 2/4 -> 5/5: fast end-to-end check under ceiling control."
+    transfer_dynamics: {accel: 5.0, decel: 5.0}
+    metrics: {primary: [mean_reward]}
+    profiles:
+      smoke: {horizon: 30, sim_steps: 150}
+      ci:    {horizon: 120, sim_steps: 1200, wall_time: 25}
+      paper: {horizon: 240, sim_steps: 60000, wall_time: 3600}

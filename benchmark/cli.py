@@ -62,7 +62,8 @@ def cmd_list(args: argparse.Namespace) -> int:
         if why:
             why = why.strip().splitlines()[0]
         state = "available" if not why else f"unavailable: {why}"
-        print(f"  {t.id:32s} {t.protocol:18s} expert={t.expert:14s} {state}")
+        print(f"  {t.id:32s} {t.protocol:18s} control={t.control:8s} expert={t.expert:14s} "
+              f"{state}")
     print("\nMethods:")
     for name, info in _plugins(args).items():
         if info.available:

@@ -121,7 +121,8 @@ def rollout(task: Any, horizon: float, policy: Any, seed: int, *, scenario: Scen
     elif isinstance(policy, SpeedPolicy):
         sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
                          accel=dyn.accel, decel=dyn.decel, controlled=True,
-                         route_file=task_route_file(task, scenario), reward_fn=reward_fn)
+                         route_file=task_route_file(task, scenario), reward_fn=reward_fn,
+                         control=task.control)
         act = policy.act
     else:
         raise TypeError(f"policy() must return a SpeedPolicy or a SumoModel, got {type(policy)!r}")

@@ -1267,7 +1267,7 @@ def ngsim_demonstrations(task: Any, horizon: float, seed: int, *, scenario: Any,
         return Demonstrations.load(folder)
     sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
                      accel=task.dynamics.accel, decel=task.dynamics.decel, controlled=True,
-                     route_file=prep.route_file)
+                     route_file=prep.route_file, control="direct")  # a replay must drive as recorded
     policy = ReplayPolicy(prep.table, step_length=task.step_length, v_max=V_MAX,
                           positions=lambda: sim.current_state().get("position", np.zeros(0)))
     try:

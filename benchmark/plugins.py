@@ -172,7 +172,7 @@ class FitContext:
             accel=dyn.accel if accel is None else accel,
             decel=dyn.decel if decel is None else decel,
             controlled=True, route_file=self.expert_route_file, record=record,
-            reward_fn=reward_fn,
+            reward_fn=reward_fn, control=self.task.control,
         )
 
     def trajectory_rmse(self, traj: dict[str, np.ndarray]) -> dict[str, float]:

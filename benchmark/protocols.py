@@ -238,7 +238,8 @@ def train_reward_policy(scenario: Any, task: Any, horizon: float, dynamics: Any,
     from methods._learned import policy_env
 
     sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
-                     accel=dynamics.accel, decel=dynamics.decel, controlled=True, record=False)
+                     accel=dynamics.accel, decel=dynamics.decel, controlled=True, record=False,
+                     control=task.control)
     if learned_reward is None:
         sim.reward_fn = HandcraftedReward(len(sim.lane_ids))
     else:
@@ -403,7 +404,8 @@ def _train_expert(scenario: Any, task: Any, horizon: float, init: Any, seed: int
         n = min(EXPERT_EVAL_EVERY * per_episode, total - done)
         # One simulation per process (libsumo): train, close, then evaluate in a fresh one.
         sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
-                         accel=dyn.accel, decel=dyn.decel, controlled=True, record=False)
+                         accel=dyn.accel, decel=dyn.decel, controlled=True, record=False,
+                         control=task.control)
         sim.reward_fn = HandcraftedReward(len(sim.lane_ids))
         if algo is None:
             algo = _trpo(sim, dyn, task.step_length, seed, action)
@@ -446,8 +448,10 @@ def learned_expert(task: Any, horizon: float, seed: int, *, scenario: Any,
     from methods._learned import BetaSpeedPolicy, fit_bc, policy_actions
 
     # Keyed on the harness code and on the shared learner code it trains with.
+    # The control is in the key: the expert of a ceiling task drives under the safety layer.
     key = (f"{task.dataset}-{scenario.key}-h{horizon:g}-s{seed}-e{EXPERT_EPISODES}"
            f"-a{task.dynamics.accel:g}-d{task.dynamics.decel:g}-{EXPERT_ACTION}"
+           f"{_control_tag(task)}"
            f"-c{code_hash(EVAL_CODE)}-m{methods_code_hash()}")
     folder = (cache or CACHE_ROOT / "experts") / key
     info_path = folder / "expert.json"
@@ -508,6 +512,12 @@ def learned_expert(task: Any, horizon: float, seed: int, *, scenario: Any,
     return pol, info
 
 
+def _control_tag(task: Any) -> str:
+    """Cache-key part of a task's control: empty for ``direct``, so the caches of the ``-v0``
+    tasks (made before the key existed) keep their names."""
+    return "" if task.control == "direct" else f"-{task.control}"
+
+
 def learned_expert_demos(task: Any, horizon: float, seed: int, *, scenario: Any) -> Any:
     """Demonstrations of the reward-optimal expert (recorded once, cached, validated)."""
     from benchmark.demos import Demonstrations, record
@@ -517,13 +527,14 @@ def learned_expert_demos(task: Any, horizon: float, seed: int, *, scenario: Any)
     from methods._learned import BetaSpeedPolicy
 
     pol, info = learned_expert(task, horizon, seed, scenario=scenario)
-    key = (f"{task.dataset}-reward-optimal-{scenario.key}-h{horizon:g}-s{seed}"
+    key = (f"{task.dataset}-reward-optimal-{scenario.key}-h{horizon:g}-s{seed}{_control_tag(task)}"
            f"-c{code_hash(EVAL_CODE)}-m{methods_code_hash()}")
     folder = CACHE_ROOT / "demos" / key
     if (folder / "manifest.json").is_file():
         return Demonstrations.load(folder)
     sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
-                     accel=task.dynamics.accel, decel=task.dynamics.decel, controlled=True)
+                     accel=task.dynamics.accel, decel=task.dynamics.decel, controlled=True,
+                     control=task.control)
     speed_policy = BetaSpeedPolicy(pol)
     try:
         demos = record(sim, lambda obs, ids: speed_policy.act(obs, ids),

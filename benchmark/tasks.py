@@ -52,6 +52,8 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
+from benchmark.control import CONTROLS, DEFAULT_CONTROL
+
 # Only the registry dicts: importing them reads no file (checksums are verified on use).
 from benchmark.datasets import DATASETS
 from benchmark.metric_registry import METRICS
@@ -287,6 +289,7 @@ def _check_task_id(value: str) -> str:
 DatasetName = Annotated[str, _name_check("dataset", known_datasets)]
 ProtocolName = Annotated[str, _name_check("protocol", lambda: PROTOCOLS)]
 ExpertName = Annotated[str, _name_check("expert", lambda: EXPERTS)]
+ControlName = Annotated[str, _name_check("control", lambda: CONTROLS)]
 MetricName = Annotated[str, _name_check("metric", lambda: list(METRICS))]
 ProfileName = Annotated[str, _name_check("profile", lambda: PROFILES)]
 TaskId = Annotated[str, AfterValidator(_check_task_id)]
@@ -385,6 +388,9 @@ class Task(BaseModel):
         id: Versioned id ``<dataset>/<name>-v<N>``; the part before ``/`` equals ``dataset``.
         dataset: Scenario id (see :func:`known_datasets`).
         protocol: One of :data:`PROTOCOLS`.
+        control: What an action means (:mod:`benchmark.control`): ``ceiling``, the paper's
+            (a speed capped by SUMO's safety layer), or ``direct`` (applied as is, SUMO's
+            checks off). Defaults to ``direct``, so files that predate the key keep meaning.
         expert: One of :data:`EXPERTS`; ``reward-optimal`` exactly for the reward protocols;
             ``ngsim`` only with protocol ``trajectory``, a dataset of :data:`NGSIM_DATASETS`
             and step_length :data:`NGSIM_STEP_LENGTH`.
@@ -403,6 +409,7 @@ class Task(BaseModel):
     id: TaskId
     dataset: DatasetName
     protocol: ProtocolName
+    control: ControlName = DEFAULT_CONTROL
     expert: ExpertName
     description: str = Field(min_length=1)
     paper: PaperRef | None = None

@@ -111,18 +111,38 @@ SANITY_TASKS = {
 }
 
 
+# The same paper tasks under ceiling control (the paper's semantics), as new -v1 ids; the -v0
+# ids keep direct control, so a published id never changes what it measures.
+PAPER_TASKS_V1 = {k.replace("-v0", "-v1"): v for k, v in PAPER_TASKS.items()}
+SANITY_TASKS_V1 = {
+    "tiny/trajectory-v1": ("idm", "trajectory"),
+    "tiny/reward-recovery-v1": ("reward-optimal", "reward-recovery"),
+    "tiny/dynamics-transfer-v1": ("reward-optimal", "dynamics-transfer"),
+}
+
+
 @pytest.fixture(scope="module")
 def registry() -> TaskRegistry:
     return load_tasks()
 
 
-def test_real_file_has_the_13_paper_tasks(registry: TaskRegistry) -> None:
+def test_real_file_has_the_13_paper_tasks_under_both_controls(registry: TaskRegistry) -> None:
     assert registry.path == DEFAULT_TASKS_PATH
     assert registry.schema_version == 1
     assert registry.base_seed == 20210819
     paper = {t.id for t in registry if t.paper is not None}
-    assert paper == set(PAPER_TASKS)
-    for task_id, (protocol, table, column) in PAPER_TASKS.items():
+    assert paper == set(PAPER_TASKS) | set(PAPER_TASKS_V1)
+    for task_id in PAPER_TASKS:
+        assert registry.get(task_id).control == "direct"
+    for task_id in PAPER_TASKS_V1:
+        assert registry.get(task_id).control == "ceiling"
+        # Apart from the id, the description and the control, a -v1 task is its -v0 twin.
+        v0 = registry.get(task_id.replace("-v1", "-v0")).model_dump()
+        v1 = registry.get(task_id).model_dump()
+        for key in ("id", "description", "control"):
+            v0.pop(key), v1.pop(key)
+        assert v0 == v1
+    for task_id, (protocol, table, column) in {**PAPER_TASKS, **PAPER_TASKS_V1}.items():
         task = registry.get(task_id)
         assert task.protocol == protocol
         assert task.paper is not None
@@ -142,12 +162,14 @@ def test_real_file_has_the_13_paper_tasks(registry: TaskRegistry) -> None:
 
 
 def test_real_file_sanity_tasks(registry: TaskRegistry) -> None:
-    for task_id, (expert, protocol) in SANITY_TASKS.items():
+    for task_id, (expert, protocol) in {**SANITY_TASKS, **SANITY_TASKS_V1}.items():
         task = registry.get(task_id)
         assert task.expert == expert
         assert task.protocol == protocol
         assert task.paper is None
-    assert set(registry.ids()) == set(PAPER_TASKS) | set(SANITY_TASKS)
+        assert task.control == ("ceiling" if task_id.endswith("-v1") else "direct")
+    assert set(registry.ids()) == (set(PAPER_TASKS) | set(SANITY_TASKS) | set(PAPER_TASKS_V1)
+                                   | set(SANITY_TASKS_V1))
 
 
 def test_real_file_profiles(registry: TaskRegistry) -> None:
@@ -164,9 +186,14 @@ def test_real_file_profiles(registry: TaskRegistry) -> None:
     assert registry.get("la/trajectory-v0").profile("paper").horizon == 1920
 
 
-def test_ci_profile_fits_15_minutes_on_2_cores(registry: TaskRegistry) -> None:
-    # Worst case of one method over every task: every run hits its wall_time cap.
-    worst = sum(t.profile("ci").seeds * t.profile("ci").wall_time for t in registry)
+@pytest.mark.parametrize("control", ["ceiling", "direct"])
+def test_ci_profile_fits_15_minutes_on_2_cores(registry: TaskRegistry, control: str) -> None:
+    # Worst case of one method over every task of one control track: every run hits its
+    # wall_time cap. Each track (the paper's ceiling tasks, the direct-control tasks) is a
+    # complete benchmark of its own and keeps the 15-minute bound.
+    tasks = [t for t in registry if t.control == control]
+    assert tasks
+    worst = sum(t.profile("ci").seeds * t.profile("ci").wall_time for t in tasks)
     assert worst <= 15 * 60 * 2
 
 
@@ -488,10 +515,11 @@ def test_error_is_picklable(in_tmp: Path) -> None:
 def test_get_unknown_task_suggests(registry: TaskRegistry, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(DEFAULT_TASKS_PATH.parent)
     with pytest.raises(TaskLookupError) as info:
-        registry.get("hz1/trajectory-v1")
+        registry.get("hz1/trajectory-v2")
     message = str(info.value)
     assert message.startswith(
-        "tasks.yaml: unknown task 'hz1/trajectory-v1'; did you mean 'hz1/trajectory-v0'"
+        "tasks.yaml: unknown task 'hz1/trajectory-v2'; did you mean 'hz1/trajectory-v1', "
+        "'hz1/trajectory-v0'"
     )
     assert message.endswith(f"Valid tasks: {', '.join(registry.ids())}")
     assert isinstance(info.value, KeyError) and isinstance(info.value, ValueError)
@@ -521,9 +549,14 @@ def test_select_globs(registry: TaskRegistry) -> None:
     # A bare dataset selects its tasks; overlapping patterns do not duplicate; file order.
     assert ids(registry.select(["gd/dynamics-transfer-v0", "gd", "gd/*"])) == [
         "gd/trajectory-v0", "gd/reward-recovery-v0", "gd/dynamics-transfer-v0",
+        "gd/trajectory-v1", "gd/reward-recovery-v1", "gd/dynamics-transfer-v1",
+    ]
+    assert ids(registry.select(["*/trajectory-v1"])) == [
+        "hz1/trajectory-v1", "hz2/trajectory-v1", "hz3/trajectory-v1",
+        "gd/trajectory-v1", "la/trajectory-v1", "tiny/trajectory-v1",
     ]
     assert ids(registry.select(["hz1/trajectory-v0"])) == ["hz1/trajectory-v0"]
-    assert ids(registry.select("la")) == ["la/trajectory-v0"]  # one string, one pattern
+    assert ids(registry.select("la")) == ["la/trajectory-v0", "la/trajectory-v1"]  # one string
 
 
 def test_select_pattern_without_match_is_an_error(

@@ -34,12 +34,30 @@ M+9     is leader              0/1     1 if no vehicle is ahead on the same lane
 M+10    exiting                0/1     1 while the vehicle is inside a junction
 ======  =====================  ======  ===================================================
 
-Action: the speed for the next step in ``[0, v_max]`` (m/s). The environment enforces the
-task's dynamics by clipping it to ``[v - decel * dt, v + accel * dt]`` and to the vehicle's
-own maximum speed, and sets speed mode 32 on every controlled vehicle, which switches off
-all of SUMO's own checks (safe speed, right of way, red lights): the policy really drives,
-and collisions (junctions included) and red-light violations are counted, not prevented.
-Lane changes and routes stay SUMO's.
+Action: the speed for the next step in ``[0, v_max]`` (m/s). The environment clips it to the
+task's dynamics, ``[v - decel * dt, v + accel * dt]``, and to the vehicle's own maximum
+speed. What SUMO then does with it is the task's ``control``:
+
+* ``ceiling`` (the paper's semantics, CityFlow's ``Vehicle::getNextSpeed``): the action is a
+  *ceiling*. SUMO applies ``min(action, safe speed)`` where the safe speed comes from a
+  minimal safety layer that is the same for every method and differs from every expert:
+  each controlled vehicle is switched, right after insertion, to a Krauss vehicle type with
+  ``tau`` = step length, ``sigma`` = 0, ``accel``/``decel``/``emergencyDecel`` = the task's
+  dynamics, and the flow's own length, width, maxSpeed and minGap (see
+  :func:`safety_type_params`), under speed mode 31 (SUMO's bits 0-4: safe speed to the
+  leader, max acceleration, max deceleration, right of way at junctions, stop at red
+  lights). Krauss with ``tau = dt`` is SUMO's closest equivalent of CityFlow's
+  ``getNoCollisionSpeed``: the largest speed from which the vehicle can still stop behind
+  its leader if the leader brakes at its own maximum deceleration, with a reaction time of
+  one step (CityFlow's ``interval``). So a policy cannot run a red light, rear-end its
+  leader or ignore right of way; the environment counts the steps on which the layer cut
+  the commanded speed (:attr:`RunStats.safety_cut_steps`), so a method that only works
+  because the layer saves it shows it.
+* ``direct`` (harder, beyond the paper: "learned safety"): speed mode 32 switches off all
+  of SUMO's own checks (safe speed, right of way, red lights): the policy really drives,
+  and collisions (junctions included) and red-light violations are counted, not prevented.
+
+Lane changes and routes stay SUMO's under both.
 """
 
 from __future__ import annotations
@@ -52,6 +70,7 @@ from typing import Any
 import numpy as np
 
 from benchmark import sumo as _sumo
+from benchmark.control import CONTROLS
 from benchmark.scenario import Scenario, SumoOptions, sumo_command
 
 #: Cap for distances and gaps when nothing is ahead (m).
@@ -63,6 +82,11 @@ FEATURE_NAMES = ("lane_length", "speed_limit", "signal", "speed", "lane_position
                  "exiting")
 #: Speed mode with every SUMO safety check off (bit 5 set: disregard right of way in junctions).
 SPEED_MODE_UNCHECKED = 32
+#: Speed mode of ceiling control: bits 0-4 on (safe speed, max accel, max decel, right of way,
+#: red lights): a commanded speed is capped by SUMO's checks, as CityFlow caps a custom speed.
+SPEED_MODE_CEILING = 31
+#: Speeds closer than this count as equal when asking whether the safety layer cut a command.
+CUT_TOL = 1e-6
 _SIGNAL_VALUE = {"G": 1.0, "g": 1.0, "y": 0.5, "Y": 0.5, "r": 0.0, "R": 0.0, "s": 0.0,
                  "u": 0.5, "o": 1.0, "O": 1.0}
 
@@ -84,6 +108,10 @@ class StepBatch:
         ran_red: ``[len(prev_ids)]`` True where the agent crossed its stop line on red this
             step (the events counted in :attr:`SimStats.red_light_violations`); None from
             environments that do not track signals.
+        applied: ``[len(prev_ids)]`` the speed each acting agent really drove at in this step
+            (SUMO's speed after it; for an agent that left, its command). Under ``ceiling``
+            control this is ``min(command, safe speed)``, which is what a discriminator or a
+            reward should see; None from environments that do not report it.
     """
 
     prev_ids: list[str]
@@ -94,6 +122,7 @@ class StepBatch:
     obs: np.ndarray
     done: bool
     ran_red: np.ndarray | None = None
+    applied: np.ndarray | None = None
 
 
 class _Getters:
@@ -128,6 +157,11 @@ class RunStats:
     steps: int = 0
     vehicle_steps: int = 0
     sim_seconds: float = 0.0
+    #: Vehicle-steps on which a controlled vehicle's command was applied and read back.
+    commanded_steps: int = 0
+    #: Of those, the steps on which SUMO drove slower than commanded (under ``ceiling``: the
+    #: safety layer cut the command; under ``direct``: a collision or the end of a lane).
+    safety_cut_steps: int = 0
 
 
 class TrajectoryLog:
@@ -175,6 +209,10 @@ class TrafficSim:
         decel: Max deceleration the policy may use (m/s^2).
         controlled: If False, SUMO's own car-following model drives (experts) and actions are
             ignored; observations and trajectories are still produced.
+        control: What a controlled vehicle's action means: ``"ceiling"`` (the paper's: a
+            ceiling under SUMO's safety layer) or ``"direct"`` (applied as is, SUMO's checks
+            off). The default is ``"direct"`` only so that callers that predate the key keep
+            their behaviour; tasks always pass their own (``Task.control``).
         route_file: Route file to use instead of the scenario's (e.g. an expert's vTypes).
         record: Keep a :class:`TrajectoryLog`.
         reward_fn: Optional ``f(obs_before, actions, obs_after, terminated, ran_red) -> rewards``
@@ -186,7 +224,12 @@ class TrafficSim:
     def __init__(self, scenario: Scenario, *, seed: int, horizon: float, step_length: float = 1.0,
                  accel: float = 2.0, decel: float = 4.0, controlled: bool = True,
                  route_file: Path | None = None, record: bool = True,
-                 reward_fn: Any = None, extra_sumo_options: tuple[str, ...] = ()) -> None:
+                 reward_fn: Any = None, extra_sumo_options: tuple[str, ...] = (),
+                 control: str = "direct") -> None:
+        if control not in CONTROLS:
+            raise ValueError(f"unknown control {control!r}; expected one of "
+                             f"{', '.join(CONTROLS)}")
+        self.control = control
         self.scenario = scenario
         self.seed = int(seed)
         self.horizon = float(horizon)
@@ -302,6 +345,9 @@ class TrafficSim:
             self._chain[i, :len(c)] = c
         self._sig_off = np.array(sig_off, dtype=np.int64)
         self.v_max = _max_speed(self.route_file or self.scenario.route_file)
+        # The safety layer takes minGap from the flow (the scenario's own vehicle types), never
+        # from an expert's route file, whose minGap is a parameter of the expert.
+        self._flow_min_gap = _flow_min_gaps(Path(self.scenario.route_file))
         self._net_ready = True
 
     # -- episode control ----------------------------------------------------------------------
@@ -329,6 +375,7 @@ class TrafficSim:
         self._vidx = np.zeros(0, dtype=np.int64)
         self._cur: dict[str, np.ndarray] = {}
         self._colliding: set[tuple[str, str]] = set()
+        self._safety_types: dict[tuple[float, ...], str] = {}  # dynamic types die with load()
         self._obs = np.zeros((0, self.obs_dim), dtype=np.float32)
         self._speed = np.zeros(0)
         self._done = False
@@ -401,6 +448,17 @@ class TrafficSim:
         next_obs = np.where(terminated[:, None], prev_obs, self._obs[np.maximum(j, 0)]) \
             if len(prev_vidx) and len(self._obs) else prev_obs.copy()
         n_prev = len(prev_ids)
+        speed_now = np.where(terminated, 0.0, self._speed[np.maximum(j, 0)]) \
+            if n_prev and len(self._speed) else np.zeros(n_prev)
+        if applied is not None:
+            # What SUMO really drove (for a vehicle that left: its command, as nothing else is
+            # known); the share of cut commands is the safety layer's part in a method's score.
+            present = ~terminated
+            drove = np.where(present, speed_now, applied)
+            self.stats.commanded_steps += int(present.sum())
+            self.stats.safety_cut_steps += int((present & (speed_now < applied - CUT_TOL)).sum())
+        else:
+            drove = np.where(terminated, 0.0, speed_now)
         ran_red = (self._ran_red[np.maximum(j, 0)] & ~terminated) \
             if n_prev and len(self._ran_red) else np.zeros(n_prev, dtype=bool)
         if self.reward_fn is not None and n_prev:
@@ -411,7 +469,7 @@ class TrafficSim:
         else:
             reward = np.zeros(n_prev, dtype=np.float32)
         return StepBatch(list(prev_ids), next_obs, reward, terminated, list(self._ids),
-                         self._obs.copy(), self._done, ran_red)
+                         self._obs.copy(), self._done, ran_red, drove)
 
     def current_state(self) -> dict[str, np.ndarray]:
         """Vehicle index, lane, route position and speed of the current agents (ids order)."""
@@ -446,8 +504,43 @@ class TrafficSim:
         self._app_off[i] = -1
         self._depart[i] = now - self.step_length
         self._commanded[i] = -1.0
-        if self.controlled:
+        if not self.controlled:
+            return
+        if self.control == "direct":
             veh.setSpeedMode(vid, SPEED_MODE_UNCHECKED)
+            return
+        # Ceiling: switch to the safety layer's type after insertion, so insertion itself
+        # (which SUMO decides with the vehicle's type) is exactly the expert run's.
+        min_gap = self._flow_min_gap.get(vid)
+        if min_gap is None:  # a vehicle of another route file (NGSIM, tests): its own minGap
+            min_gap = veh.getMinGap(vid)
+        key = (round(self._length[i], 6), round(veh.getWidth(vid), 6),
+               round(self._vmax[i], 6), round(float(min_gap), 6))
+        tid = self._safety_types.get(key)
+        if tid is None:
+            tid = f"learnsim_safety_{len(self._safety_types)}"
+            vt = self._ls.vehicletype
+            vt.copy("DEFAULT_VEHTYPE", tid)
+            p = safety_type_params(length=key[0], width=key[1], max_speed=key[2],
+                                   min_gap=key[3], accel=self.accel, decel=self.decel,
+                                   step_length=self.step_length)
+            vt.setLength(tid, p["length"])
+            vt.setWidth(tid, p["width"])
+            vt.setMaxSpeed(tid, p["maxSpeed"])
+            vt.setMinGap(tid, p["minGap"])
+            vt.setAccel(tid, p["accel"])
+            vt.setDecel(tid, p["decel"])
+            vt.setEmergencyDecel(tid, p["emergencyDecel"])
+            vt.setApparentDecel(tid, p["apparentDecel"])
+            vt.setTau(tid, p["tau"])
+            vt.setImperfection(tid, p["sigma"])
+            vt.setSpeedDeviation(tid, p["speedDev"])
+            self._safety_types[key] = tid
+        veh.setType(vid, tid)
+        # The speed factor was drawn at insertion from the old type: make it exactly 1, so
+        # the lane's speed limit caps a command as CityFlow's drivable->getMaxSpeed() does.
+        veh.setSpeedFactor(vid, 1.0)
+        veh.setSpeedMode(vid, SPEED_MODE_CEILING)
 
     def _alloc(self, n: int) -> None:
         """Per-vehicle state tables, indexed by the vehicle's index in the route file."""
@@ -673,10 +766,41 @@ def _max_speed(route_file: Path) -> float:
     return max(speeds) if speeds else 55.56
 
 
+def safety_type_params(*, length: float, width: float, max_speed: float, min_gap: float,
+                       accel: float, decel: float, step_length: float) -> dict[str, float]:
+    """The vehicle type of ceiling control's safety layer (SUMO vType attributes).
+
+    Krauss (SUMO's DEFAULT_VEHTYPE model) with ``tau`` = one step and no dawdling, so its
+    safe speed is a no-collision speed with a one-step reaction, as CityFlow's
+    ``getNoCollisionSpeed`` is for a custom speed. Its brake limits are the task's: it never
+    brakes harder than ``decel`` (``emergencyDecel`` = ``decel``, as CityFlow floors a speed at
+    ``v - maxNegAcc * dt``), and it assumes a leader brakes at ``decel`` too
+    (``apparentDecel``). Geometry and top speed are the flow's own.
+    """
+    return {"length": float(length), "width": float(width), "maxSpeed": float(max_speed),
+            "minGap": float(min_gap), "accel": float(accel), "decel": float(decel),
+            "emergencyDecel": float(decel), "apparentDecel": float(decel),
+            "tau": float(step_length), "sigma": 0.0, "speedDev": 0.0}
+
+
+def _flow_min_gaps(route_file: Path) -> dict[str, float]:
+    """Vehicle id -> minGap of its vType in a route file (SUMO's default 2.5 m if unset)."""
+    import xml.etree.ElementTree as ET
+
+    gaps: dict[str, float] = {}
+    out: dict[str, float] = {}
+    for _, el in ET.iterparse(route_file):
+        if el.tag == "vType":
+            gaps[el.get("id", "")] = float(el.get("minGap", "2.5"))
+        elif el.tag == "vehicle":
+            out[el.get("id", "")] = gaps.get(el.get("type", "DEFAULT_VEHTYPE"), 2.5)
+    return out
+
+
 def feature_index(name: str, n_lanes: int) -> int:
     """Column of a named feature in an observation with ``n_lanes`` one-hot lanes."""
     return n_lanes + FEATURE_NAMES.index(name)
 
 
 __all__ = ["TrafficSim", "StepBatch", "TrajectoryLog", "RunStats", "FEATURE_NAMES", "FAR",
-           "N_FEATURES", "feature_index"]
+           "N_FEATURES", "CONTROLS", "feature_index", "safety_type_params"]

@@ -78,6 +78,7 @@ class TrafficParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         record: Keep a :class:`~benchmark.env.core.TrajectoryLog` (``env.sim.log``).
         reward_fn: Optional ``f(obs_before, actions, obs_after, terminated, ran_red) -> rewards``.
         extra_sumo_options: Raw SUMO options appended to the command line.
+        control: ``"ceiling"`` or ``"direct"`` (see :mod:`benchmark.env.core`).
 
     Attributes:
         sim: The wrapped engine (stats, trajectory log, feature layout).
@@ -91,11 +92,12 @@ class TrafficParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
     def __init__(self, scenario: Scenario, *, seed: int, horizon: float,
                  step_length: float = 1.0, accel: float = 2.0, decel: float = 4.0,
                  controlled: bool = True, route_file: Path | None = None, record: bool = True,
-                 reward_fn: Any = None, extra_sumo_options: tuple[str, ...] = ()) -> None:
+                 reward_fn: Any = None, extra_sumo_options: tuple[str, ...] = (),
+                 control: str = "direct") -> None:
         self.sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=step_length,
                               accel=accel, decel=decel, controlled=controlled,
                               route_file=route_file, record=record, reward_fn=reward_fn,
-                              extra_sumo_options=extra_sumo_options)
+                              extra_sumo_options=extra_sumo_options, control=control)
         self.possible_agents: list[str] = list(self.sim.vehicle_ids)
         self.agents: list[str] = []
         # One shared space object per kind: every agent has the same spaces, and PettingZoo
