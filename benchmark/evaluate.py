@@ -162,8 +162,39 @@ def evaluate_trajectory(task: Any, horizon: float, policy: Any, seed: int,
                               n_vehicles=len(demos.meta["vehicle_ids"]))
     metrics.update(run_summary(sim.stats, n_scheduled=n_scheduled(base_route_file(task, scenario),
                                                                   horizon)))
+    if isinstance(policy, SpeedPolicy) and task.expert != "ngsim":
+        metrics.update(one_step_metrics(policy, demos))
     return EvalResult(metrics, sim.stats.steps, sim.stats.vehicle_steps,
                       time.perf_counter() - t0, sim.command, traj)
+
+
+def one_step_metrics(policy: Any, demos: Demonstrations) -> dict[str, float]:
+    """A speed policy's one-step error on the demonstration states, overall and by class.
+
+    The policy's command for each recorded state, against the speed the expert drove next
+    (:func:`benchmark.oracles.one_step_error`; terminal and truncated rows, whose target is
+    made up, are left out). It is the command, not what the safety layer made of it: under
+    ceiling control a policy can score badly here and well in closed loop (Const-Vmax), which
+    is the point of showing both. Run after the closed-loop evaluation, so a stateful policy's
+    evaluation is untouched; a policy that cannot act on the whole batch gets no row.
+    """
+    from benchmark.oracles import one_step_error
+
+    if demos.n_rows == 0:
+        return {}
+    ids = [demos.meta["vehicle_ids"][int(i)] for i in demos.vehicle]
+    try:
+        pred = np.asarray(policy.act(demos.obs, ids), dtype=np.float64).reshape(-1)
+    except Exception as exc:  # a diagnostic must not fail a run that evaluated fine
+        import sys
+
+        print(f"one-step diagnostic skipped: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return {}
+    if pred.shape[0] != demos.n_rows:
+        return {}
+    valid = ~(np.asarray(demos.terminal, bool) | np.asarray(demos.truncated, bool))
+    full = one_step_error(pred, demos.action, demos.obs, len(demos.meta["lane_ids"]), valid)
+    return {k: v for k, v in full.items() if not k.startswith("onestep_share_")}
 
 
 def demonstrations_for(task: Any, horizon: float, seed: int, *, cache: Path | None = None,

@@ -91,6 +91,29 @@ METRICS: dict[str, MetricSpec] = {
             "Spearman rank correlation between learned and true reward over expert states.",
             ".3f",
         ),
+        MetricSpec(
+            "safety_cut_share", "Safety cut", "", "none",
+            "Share of a policy's commanded vehicle-steps that SUMO drove slower than "
+            "commanded (ceiling control: the safety layer overrode the policy).",
+            ".3f",
+        ),
+        MetricSpec(
+            "onestep_mae", "1-step MAE", "m/s", "min",
+            "Mean absolute error of the policy's next-step speed against the expert's, on the "
+            "demonstration states (one step, no closed loop).",
+            ".3f",
+        ),
+        MetricSpec(
+            "onestep_p99", "1-step p99", "m/s", "min",
+            "99th percentile of the policy's one-step speed error on the demonstration states.",
+            ".3f",
+        ),
+        *[MetricSpec(
+            f"onestep_mae_{cls}", f"1-step MAE ({cls})", "m/s", "min",
+            f"One-step speed MAE on the demonstration states of class '{cls}' "
+            f"(benchmark.oracles.state_classes).",
+            ".3f",
+        ) for cls in ("free", "following", "signal", "queued", "junction")],
     ]
 }
 

@@ -116,4 +116,8 @@ def run_summary(stats: Any, *, n_scheduled: int) -> dict[str, float]:
         "unfinished_vehicles": float(max(n_scheduled - stats.arrived, 0)),
         "mean_travel_time": float(np.mean(tt)) if tt else float("nan"),
         "teleports": float(stats.teleports),
+        # Share of commanded vehicle-steps that SUMO drove slower than commanded: under
+        # ceiling control, how often the safety layer overrode the policy.
+        "safety_cut_share": (float(stats.safety_cut_steps / stats.commanded_steps)
+                             if getattr(stats, "commanded_steps", 0) else float("nan")),
     }

@@ -1,0 +1,72 @@
+"""IDM-obs (reference row): the expert's own IDM law computed from the observation features.
+
+It is the best a learner of this observation can do when the expert is the homogeneous IDM
+driver: ``benchmark.oracles.idm_on_observation`` applies the ``idm`` expert's constants
+(a=2, b=2.5, T=1.2 s, s0=2.5 m, delta=4) to the 11 physical features, treating a red (or a
+yellow it can still stop for) as a stopped obstacle at the stop line. Where it misses the
+expert, the observation misses something (see its one-step error by state class, logged in
+the run's diagnostics and scored by the harness for every speed policy).
+
+Only the trajectory protocol: for the reward protocols the expert is not an IDM driver.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from benchmark.oracles import IdmParams, idm_on_observation, one_step_error
+from benchmark.plugins import FitContext, Method
+
+
+class _IdmObsPolicy:
+    def __init__(self, n_lanes: int, v_max: float, step_length: float,
+                 params: IdmParams) -> None:
+        self.n_lanes, self.v_max, self.step_length, self.params = (n_lanes, v_max, step_length,
+                                                                   params)
+
+    def act(self, obs: np.ndarray, ids: list[str]) -> np.ndarray:
+        return idm_on_observation(obs, self.n_lanes, self.v_max, step_length=self.step_length,
+                                  params=self.params)
+
+
+class IdmObs(Method):
+    name = "IDM-obs"
+    description = ("The expert's IDM law computed from the observation features: the best a "
+                   "learner of this observation can do (an oracle, not a method).")
+    cite = ""
+    reference = True
+    protocols = ("trajectory",)
+    notes = "No learning and no simulation: uses none of the sim_steps budget."
+
+    @dataclass
+    class Params:
+        accel: float = 2.0
+        """IDM maximum acceleration a (m/s^2); the idm expert's."""
+        decel: float = 2.5
+        """IDM comfortable deceleration b (m/s^2)."""
+        tau: float = 1.2
+        """IDM desired time headway T (s)."""
+        min_gap: float = 2.5
+        """IDM standstill gap s0 (m)."""
+        delta: float = 4.0
+        """IDM free-road exponent."""
+
+    def fit(self, ctx: FitContext) -> None:
+        d = ctx.demos
+        self._n_lanes = len(d.meta["lane_ids"])
+        self._v_max = float(d.meta.get("v_max", 11.11))
+        self._step = float(ctx.task.step_length)
+        p = self.params
+        self._idm = IdmParams(accel=p.accel, decel=p.decel, tau=p.tau, min_gap=p.min_gap,
+                              delta=p.delta, emergency_decel=float(ctx.task.dynamics.decel))
+        pred = self.policy().act(d.obs, [])
+        # Terminal and truncated rows have made-up targets (no next step was observed).
+        valid = ~(np.asarray(d.terminal, bool) | np.asarray(d.truncated, bool))
+        ctx.log({"stage": "one-step error on the demonstrations",
+                 **one_step_error(pred, d.action, d.obs, self._n_lanes, valid)})
+        ctx.progress(1.0)
+
+    def policy(self) -> _IdmObsPolicy:
+        return _IdmObsPolicy(self._n_lanes, self._v_max, self._step, self._idm)
