@@ -91,49 +91,51 @@ def agg_frame(records: list[tuple[str, str, str, int, float, float, float, float
     return pd.DataFrame.from_records(records, columns=list(AGG_COLUMNS))
 
 
+#: The golden input's tasks are all ceiling control (the paper's semantics), so they make the
+#: paper's tables; direct-control tasks are added by the tests that need them.
 TASKS_META: dict[str, dict[str, Any]] = {
     "hz1-trajectory": {
         "dataset": "hz1", "paper_name": "HZ-1", "protocol": "trajectory",
         "primary": ["rmse_position", "rmse_speed"], "secondary": ["collisions"],
         "description": "One 4-way intersection; 1 h of real flow (bc_tyc & more).",
-        "available": True, "unavailable_reason": "", "paper_table": 1,
+        "available": True, "unavailable_reason": "", "paper_table": 1, "control": "ceiling",
     },
     "gd-trajectory": {
         "dataset": "gd", "paper_name": "GD", "protocol": "trajectory",
         "primary": ["rmse_position", "rmse_speed"], "secondary": [],
         "description": "4x4 grid, Gudang.", "available": True, "unavailable_reason": "",
-        "paper_table": 1,
+        "paper_table": 1, "control": "ceiling",
     },
     "la-trajectory": {
         "dataset": "la", "paper_name": "LA", "protocol": "trajectory",
         "primary": ["rmse_position", "rmse_speed"], "secondary": [],
         "description": "Lankershim arterial.", "available": False,
         "unavailable_reason": "expert_demos missing: 100% of LA routes need #fix {v2}",
-        "paper_table": 1,
+        "paper_table": 1, "control": "ceiling",
     },
     "hz1-reward": {
         "dataset": "hz1", "paper_name": "HZ-1", "protocol": "reward-recovery",
         "primary": ["mean_reward"], "secondary": [],
         "description": "Reward recovery on HZ-1.", "available": True, "unavailable_reason": "",
-        "paper_table": 2,
+        "paper_table": 2, "control": "ceiling",
     },
     "hz2-reward": {
         "dataset": "hz2", "paper_name": "HZ-2", "protocol": "reward-recovery",
         "primary": ["mean_reward"], "secondary": [],
         "description": "Reward recovery on HZ-2.", "available": True, "unavailable_reason": "",
-        "paper_table": 2,
+        "paper_table": 2, "control": "ceiling",
     },
     "hz1-transfer": {
         "dataset": "hz1", "paper_name": "HZ-1", "protocol": "dynamics-transfer",
         "primary": ["mean_reward"], "secondary": [],
         "description": "Max accel/decel 2/4 -> 5/5 m/s^2.", "available": True,
-        "unavailable_reason": "", "paper_table": 3,
+        "unavailable_reason": "", "paper_table": 3, "control": "ceiling",
     },
     "gd-transfer": {
         "dataset": "gd", "paper_name": "GD", "protocol": "dynamics-transfer",
         "primary": ["mean_reward"], "secondary": [],
         "description": "", "available": False, "unavailable_reason": "GD transfer not ported",
-        "paper_table": 3,
+        "paper_table": 3, "control": "ceiling",
     },
     # A sanity task of the trajectory protocol on HZ-1 without a paper table: it must never
     # stand in for the paper's HZ-1 column.
@@ -141,7 +143,7 @@ TASKS_META: dict[str, dict[str, Any]] = {
         "dataset": "hz1", "paper_name": "HZ-1", "protocol": "trajectory",
         "primary": ["rmse_position"], "secondary": [],
         "description": "Calibration sanity check.", "available": True, "unavailable_reason": "",
-        "paper_table": None,
+        "paper_table": None, "control": "ceiling",
     },
 }
 
@@ -962,6 +964,227 @@ def test_render_rejects_missing_columns(tmp_path: Path) -> None:
         render(tmp_path, agg=GOLDEN_AGG.drop(columns=["ci_low"]))
     with pytest.raises(ValueError, match="runs"):
         render(tmp_path, runs=runs_frame().drop(columns=["status"]))
+
+
+# --------------------------------------------------------------------------------------------
+# Control (ceiling vs direct) and the Const-Vmax marker
+# --------------------------------------------------------------------------------------------
+
+#: The HZ-1 trajectory task twice: under ceiling control (the paper's semantics) and under
+#: direct control, both naming paper Table 1 (as the -v1 and -v0 tasks do).
+CONTROL_TASKS: dict[str, dict[str, Any]] = {
+    "hz1-trajectory": TASKS_META["hz1-trajectory"],
+    "hz1-trajectory-direct": {**TASKS_META["hz1-trajectory"], "control": "direct",
+                              "description": "HZ-1 under direct control."},
+}
+
+#: Ceiling and direct values differ in every cell, so a test sees which task a table used.
+CONTROL_AGG = agg_frame([
+    ("hz1-trajectory", "PS-AIRL", "rmse_position", 3, 11.0, 1.0, 10.0, 12.0),
+    ("hz1-trajectory", "CFM-RS", "rmse_position", 3, 22.0, 1.0, 21.0, 23.0),
+    ("hz1-trajectory-direct", "PS-AIRL", "rmse_position", 3, 333.0, 1.0, 332.0, 334.0),
+    ("hz1-trajectory-direct", "CFM-RS", "rmse_position", 3, 444.0, 1.0, 443.0, 445.0),
+])
+
+NO_RUNS = pd.DataFrame(columns=["run_id", "task_id", "method", "rep", "status"])
+
+
+def test_ceiling_and_direct_tasks_of_one_table_make_two_files(tmp_path: Path) -> None:
+    files = render(tmp_path, agg=CONTROL_AGG, runs=NO_RUNS, tasks_meta=CONTROL_TASKS)
+    tex = files["table1_trajectory.tex"].decode()
+    direct = files["table1_trajectory_direct.tex"].decode()
+    # The paper's table holds the ceiling task only; the direct one has its own file, in the
+    # same layout, captioned as beyond the paper.
+    assert "11.0" in tex and "333.0" not in tex and "Direct control" not in tex
+    assert r"\label{tab:learnsim-trajectory}" in tex
+    assert "333.0" in direct and "11.0" not in direct
+    assert r"Method & \multicolumn{2}{c}{HZ-1} \\" in direct
+    assert ("RMSE between the expert trajectories and the simulated ones. Direct control: the "
+            "policy's speed is applied as is, SUMO's safety checks off; beyond the paper.") \
+        in direct
+    assert r"\label{tab:learnsim-trajectory-direct}" in direct
+    assert "table2_reward_recovery_direct.tex" not in files
+    # The paper comparison and its claims use the ceiling task; the direct comparison is its
+    # own file, and says what its numbers are.
+    compare = files["paper_vs_ours_table1.tex"].decode()
+    assert r"HZ-1 & Pos & 173.0 & 22.0 $\pm$ 1.0 (3)" in compare and "444.0" not in compare
+    assert "direct-control" not in compare
+    compare_direct = files["paper_vs_ours_table1_direct.tex"].decode()
+    assert r"HZ-1 & Pos & 173.0 & 444.0 $\pm$ 1.0 (3)" in compare_direct
+    assert "Ours here are direct-control results" in compare_direct
+    assert r"\label{tab:learnsim-paper-vs-ours-1-direct}" in compare_direct
+    assert "paper_vs_ours_table2_direct.tex" not in files  # no direct task of Table 2 has data
+    claims = files["paper_claims.txt"].decode()
+    assert ("Table 1: PS-AIRL < CFM-RS on HZ-1 Pos: paper yes (120.9 vs 173.0); ours: holds "
+            "(11.0 [10.0, 12.0] n=3 vs 22.0 [21.0, 23.0] n=3)") in claims
+    assert "333.0" not in claims
+    paper = files["paper.html"].decode()
+    assert paper.index('id="paper-table-3"') < paper.index('id="paper-direct"') \
+        < paper.index('id="paper-table-1-direct"')
+    assert '<a href="paper_vs_ours_table1_direct.tex">' in paper
+    assert 'id="paper-table-2-direct"' not in paper
+
+
+def test_index_groups_ceiling_before_direct(tmp_path: Path) -> None:
+    files = render(tmp_path, agg=CONTROL_AGG, runs=NO_RUNS, tasks_meta=CONTROL_TASKS)
+    index = files["index.html"].decode()
+    ceiling = index.index('<h3 id="control-ceiling">Ceiling control (the paper&#39;s '
+                          'semantics)</h3>')
+    direct = index.index('<h3 id="control-direct">Direct control (learned safety; beyond '
+                         'the paper)</h3>')
+    assert ceiling < index.index('id="overview-ceiling"') < direct \
+        < index.index('id="overview-direct"')
+    # Each task sits in its control's table.
+    assert ceiling < index.index('<span class="n">hz1-trajectory</span>') < direct
+    assert index.index('<span class="n">hz1-trajectory-direct</span>') > direct
+    # The task list is grouped the same way.
+    tasks = index[index.index('<section id="tasks">'):]
+    assert tasks.index("<h3>Ceiling control") < tasks.index('hz1-trajectory.html') \
+        < tasks.index("<h3>Direct control") < tasks.index('hz1-trajectory-direct.html')
+    assert ('<a href="paper.html#paper-table-1-direct">Table 1: trajectory simulation (direct '
+            'control)</a> (beyond the paper)') in index
+    # Task pages say their control in the header.
+    page = files["tasks/hz1-trajectory-direct.html"].decode()
+    assert ('<span class="n">hz1-trajectory-direct</span> <span class="badge control direct">'
+            'direct control</span></h2>') in page
+    assert "SUMO&#39;s safety checks off" in page
+    # ... and a direct task is set beside the paper's table (its direct comparison), not said
+    # to reproduce it.
+    assert ('set beside <a href="../paper.html#paper-table-1-direct">paper Table 1</a> (direct '
+            'control: beyond the paper, not a reproduction of it)') in page
+    assert 'reproduces <a href="../paper.html#paper-table-1">paper Table 1</a>' in \
+        files["tasks/hz1-trajectory.html"].decode()
+    assert '<span class="badge control ceiling">ceiling control</span>' in \
+        files["tasks/hz1-trajectory.html"].decode()
+    # Every link of the new pages and files resolves.
+    for name, html in _pages(files).items():
+        for href in re.findall(r'(?:href|src)="([^"#]+)(?:#[^"]*)?"', html):
+            assert os.path.normpath(Path(name).parent / href) in files, (name, href)
+
+
+def test_written_paths_put_each_direct_file_after_its_ceiling_twin(tmp_path: Path) -> None:
+    paths = render_all(CONTROL_AGG, NO_RUNS, METHODS_META, CONTROL_TASKS, tmp_path)
+    names = [p.relative_to(tmp_path).as_posix() for p in paths]
+    assert names[:7] == [
+        "table1_trajectory.tex", "table1_trajectory_direct.tex",
+        "paper_vs_ours_table1.tex", "paper_vs_ours_table1_direct.tex",
+        "paper_vs_ours_table2.tex", "paper_vs_ours_table3.tex", "paper_claims.txt",
+    ]
+    # Task pages: ceiling tasks first.
+    assert names[-2:] == ["tasks/hz1-trajectory.html", "tasks/hz1-trajectory-direct.html"]
+
+
+def test_direct_results_never_become_the_paper_table(tmp_path: Path) -> None:
+    """No ceiling task has data (today's results/paper): the direct ones stay in _direct."""
+    agg = CONTROL_AGG[CONTROL_AGG.task_id == "hz1-trajectory-direct"]
+    files = render(tmp_path, agg=agg, runs=NO_RUNS, tasks_meta=CONTROL_TASKS)
+    assert [f for f in files if f.startswith("table")] == ["table1_trajectory_direct.tex"]
+    compare = files["paper_vs_ours_table1.tex"].decode()
+    assert "333.0" not in compare and "444.0" not in compare
+    assert r"HZ-1 & Pos & 173.0 & -- & 188.3 & -- & \textbf{120.9} & -- " in compare
+    assert "## Table 1 (tab:Exp1): 0 holds, 0 reversed, 0 inconclusive, 30 not measured" in \
+        files["paper_claims.txt"].decode()
+    assert "444.0" in files["paper_vs_ours_table1_direct.tex"].decode()
+
+
+def test_a_task_without_control_is_direct(tmp_path: Path) -> None:
+    """Old stored metadata has no "control" key: those tasks were direct control."""
+    legacy = {"hz1-trajectory": {k: v for k, v in TASKS_META["hz1-trajectory"].items()
+                                 if k != "control"}}
+    agg = agg_frame([("hz1-trajectory", "PS-AIRL", "rmse_position", 2, 7.0, 1.0, 6.0, 8.0)])
+    files = render(tmp_path, agg=agg, runs=NO_RUNS, tasks_meta=legacy)
+    assert [f for f in files if f.startswith("table")] == ["table1_trajectory_direct.tex"]
+    assert "paper_vs_ours_table1_direct.tex" in files
+    index = files["index.html"].decode()
+    assert 'id="control-direct"' in index and 'id="control-ceiling"' not in index
+    assert 'badge control direct' in files["tasks/hz1-trajectory.html"].decode()
+
+
+def test_render_with_both_controls_is_byte_identical(tmp_path: Path) -> None:
+    a = render(tmp_path / "a", agg=CONTROL_AGG, runs=NO_RUNS, tasks_meta=CONTROL_TASKS)
+    b = render(tmp_path / "b", agg=CONTROL_AGG.iloc[::-1].reset_index(drop=True), runs=NO_RUNS,
+               tasks_meta=dict(reversed(list(CONTROL_TASKS.items()))))
+    assert a == b
+
+
+VMAX_METHODS: dict[str, dict[str, Any]] = {
+    **METHODS_META,
+    "Const-Vmax": {"description": "Always the maximum speed.", "cite": "", "notes": "",
+                   "params": {}, "reference": True},
+}
+
+#: On HZ-1 (rmse_position first): PS-AIRL beats Const-Vmax, BC does not, CFM-RS ties it (a
+#: tie does not beat it), Expert is worse but a reference row. rmse_speed is the other way
+#: round for PS-AIRL, and is not the metric compared.
+VMAX_AGG = agg_frame([
+    ("hz1-trajectory", "Const-Vmax", "rmse_position", 3, 50.0, 1.0, 49.0, 51.0),
+    ("hz1-trajectory", "Const-Vmax", "rmse_speed", 3, 1.0, 0.1, 0.9, 1.1),
+    ("hz1-trajectory", "PS-AIRL", "rmse_position", 3, 40.0, 1.0, 39.0, 41.0),
+    ("hz1-trajectory", "PS-AIRL", "rmse_speed", 3, 2.0, 0.1, 1.9, 2.1),
+    ("hz1-trajectory", "BC", "rmse_position", 3, 60.0, 1.0, 59.0, 61.0),
+    ("hz1-trajectory", "BC", "rmse_speed", 3, 0.5, 0.1, 0.4, 0.6),
+    ("hz1-trajectory", "CFM-RS", "rmse_position", 3, 50.0, 1.0, 49.0, 51.0),
+    ("hz1-trajectory", "Expert", "rmse_position", 3, 70.0, 1.0, 69.0, 71.0),
+    # A trajectory task without a Const-Vmax row, and a reward task with one.
+    ("gd-trajectory", "BC", "rmse_position", 3, 999.0, 1.0, 998.0, 1000.0),
+    ("hz1-reward", "Const-Vmax", "mean_reward", 3, 0.5, 0.01, 0.49, 0.51),
+    ("hz1-reward", "BC", "mean_reward", 3, -0.3, 0.01, -0.31, -0.29),
+])
+
+VMAX_BADGE = ('<span class="badge vmax" title="does not beat the constant max-speed policy '
+              '(Const-Vmax)">\u2264 Const-Vmax</span>')
+
+
+def _method_cell(page: str, method: str) -> str:
+    """The first cell (method name and badges) of ``method``'s row on a task page."""
+    m = re.search(rf'<td data-value="{re.escape(method)}">.*?</td>', page)
+    assert m is not None, method
+    return m.group(0)
+
+
+def test_task_page_flags_methods_that_do_not_beat_const_vmax(tmp_path: Path) -> None:
+    files = render(tmp_path, agg=VMAX_AGG, runs=NO_RUNS, methods_meta=VMAX_METHODS)
+    page = files["tasks/hz1-trajectory.html"].decode()
+    assert VMAX_BADGE in _method_cell(page, "BC")
+    assert VMAX_BADGE in _method_cell(page, "CFM-RS")  # a tie does not beat it
+    assert "Const-Vmax</span>" not in _method_cell(page, "PS-AIRL")
+    assert "badge vmax" not in _method_cell(page, "Expert")  # reference rows are not judged
+    assert "badge vmax" not in _method_cell(page, "Const-Vmax")
+    assert page.count(VMAX_BADGE) == 2 + 1  # two rows and the legend
+    assert ("the method does not beat the Const-Vmax reference row (always the maximum speed) "
+            "on Pos, the task&#39;s first primary metric; a learned method that does not beat "
+            "the constant max-speed policy has learned nothing the safety layer does not give."
+            ) in page
+    # No Const-Vmax row with data: no marker and no legend, however bad a method is.
+    gd = files["tasks/gd-trajectory.html"].decode()
+    assert "badge vmax" not in gd and "Const-Vmax:" not in gd
+    # Only trajectory tasks are judged.
+    assert "badge vmax" not in files["tasks/hz1-reward.html"].decode()
+
+
+def test_index_flags_the_primary_metric_cell_that_does_not_beat_const_vmax(
+        tmp_path: Path) -> None:
+    files = render(tmp_path, agg=VMAX_AGG, runs=NO_RUNS, methods_meta=VMAX_METHODS)
+    index = files["index.html"].decode()
+    rows = {m.group(1): m.group(0) for m in re.finditer(
+        r'<tr><td data-value="HZ-1"><a href="tasks/hz1-trajectory.html">.*?'
+        r'<td data-value="(\w+)" title=.*?</tr>', index)}
+    assert set(rows) == {"Pos", "Speed"}
+    # Columns: BC, CFM-RS, PS-AIRL, Const-Vmax, Expert.
+    pos = re.findall(r'<td class="num[^"]*" data-value="[^"]*"[^>]*>(.*?)</td>', rows["Pos"])
+    assert pos == [f"60.0 {VMAX_BADGE}", f"50.0 {VMAX_BADGE}", '<strong class="best">40.0'
+                   '</strong>', "50.0", "70.0"]
+    # Only the first primary metric is compared: BC's better speed carries no marker either.
+    assert "badge vmax" not in rows["Speed"]
+    assert "badge vmax" not in index.split('<span class="n">gd-trajectory</span>')[1].split(
+        "</tr>")[0]
+    assert (f'<p class="legend">{VMAX_BADGE} \u2264 Const-Vmax: the method does not beat the '
+            "Const-Vmax reference row") in index
+
+
+def test_no_const_vmax_marker_without_its_row(tmp_path: Path) -> None:
+    for name, html in _pages(render(tmp_path)).items():
+        assert "badge vmax" not in html and "Const-Vmax:" not in html, name
 
 
 def regenerate_goldens(out_dir: Path) -> list[Path]:

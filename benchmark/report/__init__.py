@@ -3,9 +3,11 @@
 Public API:
 
 * :func:`aggregate` -- per-(task, method, metric) mean, std and bootstrap interval over seeds;
-* :func:`render_all` -- LaTeX Tables 1-3 in the paper's layout, the paper-vs-ours comparison
-  (LaTeX, HTML and one line per claim of the paper's orderings) and the static HTML site:
-  ``index.html`` plus one page per task (``tasks/<task>.html``) with its figures;
+* :func:`render_all` -- LaTeX Tables 1-3 in the paper's layout (ceiling-control tasks, the
+  paper's semantics; direct-control tasks in ``*_direct.tex`` beside them), the paper-vs-ours
+  comparison (LaTeX, HTML and one line per claim of the paper's orderings) and the static
+  HTML site: ``index.html`` (task sections grouped by control) plus one page per task
+  (``tasks/<task>.html``) with its figures;
 * :func:`latex_escape` -- escape a string for LaTeX (also the templates' filter);
 * :class:`FigureRef`, :class:`TaskFigures` -- what a figure callback of :func:`render_all`
   returns (see :func:`benchmark.figures.task_figures`).

@@ -29,6 +29,56 @@ PROTOCOL_TITLES: dict[str, str] = {
     "dynamics-transfer": "Dynamics transfer",
 }
 
+#: Control semantics of a task, in the order their groups appear. ``ceiling`` is the paper's:
+#: a policy's speed is a ceiling that SUMO's safety layer may lower (as CityFlow's did);
+#: ``direct`` applies it as is with SUMO's safety checks off (collisions and red lights are
+#: counted, not prevented), which goes beyond the paper.
+CONTROL_ORDER: tuple[str, ...] = ("ceiling", "direct")
+
+#: What a task without a ``control`` key is: the tasks made before the key existed (their
+#: stored metadata and the test fixtures) were all direct control.
+DEFAULT_CONTROL = "direct"
+
+#: Headings of the control groups of the HTML index.
+CONTROL_TITLES: dict[str, str] = {
+    "ceiling": "Ceiling control (the paper's semantics)",
+    "direct": "Direct control (learned safety; beyond the paper)",
+}
+
+#: One sentence per control saying what it means (task pages, index groups).
+CONTROL_NOTES: dict[str, str] = {
+    "ceiling": (
+        "A policy's speed is a ceiling: SUMO's safety layer (safe speed to the leader, right "
+        "of way, stop at red lights) may slow a vehicle below it, as CityFlow's did in the "
+        "paper."
+    ),
+    "direct": (
+        "A policy's speed is applied as is, SUMO's safety checks off: collisions and "
+        "red-light violations are counted, not prevented."
+    ),
+}
+
+#: Caption sentence of every LaTeX table of direct-control tasks, so such a table is never
+#: mistaken for the paper's (ceiling-control) one.
+DIRECT_CONTROL_CAPTION = (
+    "Direct control: the policy's speed is applied as is, SUMO's safety checks off; beyond "
+    "the paper."
+)
+
+#: Name of the reference row that always commands the maximum speed. Under ceiling control it
+#: shows what the safety layer alone achieves, so a learned method that does not beat it on a
+#: trajectory task has learned nothing the safety layer does not give.
+CONST_VMAX = "Const-Vmax"
+
+#: Text of the marker on a method that does not beat :data:`CONST_VMAX`, and its legend.
+CONST_VMAX_BADGE = "\u2264 Const-Vmax"
+#: ``{metric}`` is the metric compared (or a phrase naming it).
+CONST_VMAX_LEGEND = (
+    "\u2264 Const-Vmax: the method does not beat the Const-Vmax reference row (always the "
+    "maximum speed) on {metric}; a learned method that does not beat the constant max-speed "
+    "policy has learned nothing the safety layer does not give."
+)
+
 #: Why a protocol leaves methods out, printed after its "not applicable" list. The paper
 #: (Sec. 5.3 and 5.4) leaves the calibrated car-following models out of both reward
 #: protocols; the methods say so by their ``protocols``, and this says why.
@@ -211,12 +261,27 @@ def dataset_rank(dataset: str) -> tuple[int, str]:
     return (ids.index(dataset) if dataset in ids else len(ids), dataset)
 
 
-def task_sort_key(tasks_meta: Meta, task_id: str) -> tuple[int, tuple[int, str], str]:
-    """Protocol order, then the paper's dataset order, then the id."""
+def task_control(tasks_meta: Meta, task_id: str) -> str:
+    """A task's control semantics, ``"ceiling"`` or ``"direct"``.
+
+    A task without metadata or without a ``control`` key is :data:`DEFAULT_CONTROL`; an
+    unknown value is kept as it is (it sorts after the known ones) rather than hidden.
+    """
+    return str(tasks_meta.get(task_id, {}).get("control") or DEFAULT_CONTROL)
+
+
+def control_rank(control: str) -> int:
+    """Position of a control's group (:data:`CONTROL_ORDER`), unknown controls last."""
+    return CONTROL_ORDER.index(control) if control in CONTROL_ORDER else len(CONTROL_ORDER)
+
+
+def task_sort_key(tasks_meta: Meta, task_id: str) -> tuple[int, int, tuple[int, str], str]:
+    """Control order (ceiling first), protocol order, the paper's dataset order, the id."""
     meta = tasks_meta.get(task_id, {})
     protocol = str(meta.get("protocol", ""))
     p_rank = PROTOCOL_ORDER.index(protocol) if protocol in PROTOCOL_ORDER else len(PROTOCOL_ORDER)
-    return (p_rank, dataset_rank(str(meta.get("dataset", ""))), task_id)
+    return (control_rank(task_control(tasks_meta, task_id)), p_rank,
+            dataset_rank(str(meta.get("dataset", ""))), task_id)
 
 
 def task_title(tasks_meta: Meta, task_id: str) -> str:

@@ -6,7 +6,10 @@ For each paper table (:data:`benchmark.paper.PAPER_TABLES`) this builds
   method; ours is ``mean +- sample std`` over seeds with the seed count, from the task whose
   ``paper_table`` is the table's number and whose dataset's paper name
   (``DATASETS[id].paper_name``) is the column's dataset -- tasks without ``paper_table``
-  (sanity tasks) never count;
+  (sanity tasks) never count -- and whose control is the comparison's: the paper's own
+  comparison uses the *ceiling*-control tasks (the paper's semantics) only; the same
+  comparison against the *direct*-control tasks (beyond the paper) is a separate table, so a
+  direct-control result never stands in for the paper's setting;
 * one *claim* per pair of methods the paper orders in a column: the paper printed
   ``PS-AIRL 120.9 < CFM-RS 173.0`` for HZ-1 Pos, so it claims PS-AIRL is better there. The
   claim is checked with our percentile-bootstrap intervals:
@@ -37,6 +40,7 @@ from dataclasses import dataclass
 from benchmark.metric_registry import get_metric
 from benchmark.paper import PAPER_TABLES, TABLE1_IMPROVEMENT, PaperTable, our_method_names
 from benchmark.report.common import (
+    CONTROL_ORDER,
     MISSING,
     Meta,
     Stat,
@@ -47,6 +51,7 @@ from benchmark.report.common import (
     order_methods,
     paper_dataset_name,
     task_available,
+    task_control,
     task_sort_key,
 )
 
@@ -106,9 +111,19 @@ class Claim:
 
 @dataclass(frozen=True)
 class ComparisonTable:
-    """Everything the HTML section and the LaTeX file of one paper table show."""
+    """Everything the HTML section and the LaTeX file of one paper table show.
+
+    ``control`` is the control of the tasks compared (``"ceiling"`` for the paper's own
+    comparison); ``anchor`` is the section's id in ``paper.html``; ``measured`` says whether
+    any of our cells has a value; ``control_note`` is "" for ceiling control, else a caption
+    sentence saying what our numbers are.
+    """
 
     number: int
+    control: str
+    anchor: str
+    measured: bool
+    control_note: str
     paper_label: str
     label: str
     filename: str
@@ -162,12 +177,14 @@ def judge(better: Stat | None, worse: Stat | None, direction: str) -> tuple[str,
     return "inconclusive", "intervals overlap"
 
 
-def _column_task(table: PaperTable, dataset: str, tasks_meta: Meta) -> str | None:
-    """Our task for one dataset column of a paper table (available ones first), or None."""
+def _column_task(table: PaperTable, dataset: str, tasks_meta: Meta,
+                 control: str = "ceiling") -> str | None:
+    """Our task of ``control`` for one dataset column of a paper table (available ones first),
+    or None."""
     cands = [
         t for t, m in tasks_meta.items()
         if m.get("paper_table") == table.number and m.get("protocol") == table.protocol
-        and paper_dataset_name(m) == dataset
+        and paper_dataset_name(m) == dataset and task_control(tasks_meta, t) == control
     ]
     if not cands:
         return None
@@ -187,7 +204,7 @@ def _our_name(table: PaperTable, method: str, task: str | None, stats: StatIndex
 
 def _claims_for_column(
     table: PaperTable, dataset: str, metric: str, task: str | None,
-    ours: Mapping[str, Stat | None], tasks_meta: Meta,
+    ours: Mapping[str, Stat | None], tasks_meta: Meta, control: str,
 ) -> list[Claim]:
     spec = get_metric(metric)
     sym = ">" if spec.direction == "max" else "<"
@@ -196,7 +213,9 @@ def _claims_for_column(
     # Paper rank, best first; ties keep the paper's row order (stable sort).
     ranked = sorted(present, key=lambda m: sign * float(table.value(dataset, m, metric) or 0.0))
     if task is None:
-        why = f"no task for {dataset} in paper Table {table.number}"
+        # The paper's own comparison keeps its wording; the other names its control.
+        kind = "task" if control == "ceiling" else f"{control} control task"
+        why = f"no {kind} for {dataset} in paper Table {table.number}"
     elif not task_available(tasks_meta, task):
         why = f"{task} is not available"
     else:
@@ -247,6 +266,7 @@ def build_comparison(
     methods_meta: Meta,
     tasks_meta: Meta,
     task_hrefs: Mapping[str, str],
+    control: str = "ceiling",
 ) -> ComparisonTable:
     """Build the comparison of one paper table with our aggregated results.
 
@@ -254,14 +274,17 @@ def build_comparison(
         table: The paper table.
         stats: Our aggregated statistics, ``(task, method, metric) -> Stat``.
         methods_meta: Method metadata (for ordering the "also measured" list).
-        tasks_meta: Task metadata with ``protocol``, ``dataset``, ``paper_table``.
+        tasks_meta: Task metadata with ``protocol``, ``dataset``, ``paper_table`` and
+            ``control`` (missing: ``"direct"``).
         task_hrefs: Task id -> link to its page (relative to the page showing the table).
+        control: Which tasks are ours: ``"ceiling"`` (the paper's semantics; the paper's own
+            comparison) or ``"direct"`` (the same comparison beyond the paper).
     """
     rows: list[CompareRow] = []
     claims: list[Claim] = []
     ns: list[int] = []
     aliases: dict[str, str] = {}
-    column_tasks: dict[str, str | None] = {d: _column_task(table, d, tasks_meta)
+    column_tasks: dict[str, str | None] = {d: _column_task(table, d, tasks_meta, control)
                                            for d in table.datasets}
     has_improvement = table.number == 1
     for dataset in table.datasets:
@@ -291,7 +314,8 @@ def build_comparison(
                                _improvement(ours))
             rows.append(CompareRow(dataset, spec.label, task or "",
                                    task_hrefs.get(task, "") if task else "", cells, improvement))
-            claims += _claims_for_column(table, dataset, metric, task, ours, tasks_meta)
+            claims += _claims_for_column(table, dataset, metric, task, ours, tasks_meta,
+                                         control)
 
     used = {aliases.get(m, m) for m in table.methods}
     col_tasks = {t for t in column_tasks.values() if t is not None}
@@ -307,12 +331,20 @@ def build_comparison(
                     for x in table.metrics)
     )
     counts = tuple((v, sum(c.verdict == v for c in claims)) for v in VERDICTS)
+    # The paper's own comparison keeps its names; the direct-control one is suffixed so both
+    # can sit side by side (files, labels, anchors).
+    suffix = "" if control == "ceiling" else f"-{control}"
+    title = f"Table {table.number}: {_TITLES.get(table.protocol, table.protocol)}"
     return ComparisonTable(
         number=table.number,
+        control=control,
+        anchor=f"paper-table-{table.number}{suffix}",
+        measured=any(not ours.missing for r in rows for _p, ours in r.cells),
+        control_note="" if control == "ceiling" else _DIRECT_NOTE,
         paper_label=table.label,
-        label=f"tab:learnsim-paper-vs-ours-{table.number}",
-        filename=f"paper_vs_ours_table{table.number}.tex",
-        title=f"Table {table.number}: {_TITLES.get(table.protocol, table.protocol)}",
+        label=f"tab:learnsim-paper-vs-ours-{table.number}{suffix}",
+        filename=f"paper_vs_ours_table{table.number}{suffix.replace('-', '_')}.tex",
+        title=title if control == "ceiling" else f"{title} ({control} control)",
         paper_caption=table.caption,
         paper_note=table.note,
         methods=table.methods,
@@ -329,6 +361,12 @@ def build_comparison(
     )
 
 
+#: Caption sentence of a comparison against the direct-control tasks.
+_DIRECT_NOTE = (
+    "Ours here are direct-control results (the policy's speed is applied as is, SUMO's safety "
+    "checks off; beyond the paper), not the paper's semantics."
+)
+
 _TITLES = {
     "trajectory": "trajectory simulation",
     "reward-recovery": "reward recovery",
@@ -338,9 +376,14 @@ _TITLES = {
 
 def build_comparisons(
     stats: StatIndex, methods_meta: Meta, tasks_meta: Meta, task_hrefs: Mapping[str, str],
+    control: str = "ceiling",
 ) -> tuple[ComparisonTable, ...]:
-    """The comparisons of all paper tables, in table order."""
-    return tuple(build_comparison(PAPER_TABLES[k], stats, methods_meta, tasks_meta, task_hrefs)
+    """The comparisons of all paper tables against our ``control`` tasks, in table order."""
+    if control not in CONTROL_ORDER:
+        raise ValueError(f"build_comparisons(): unknown control {control!r}; expected one of "
+                         f"{', '.join(CONTROL_ORDER)}")
+    return tuple(build_comparison(PAPER_TABLES[k], stats, methods_meta, tasks_meta, task_hrefs,
+                                  control)
                  for k in sorted(PAPER_TABLES))
 
 

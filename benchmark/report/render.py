@@ -12,9 +12,19 @@ The site written by :func:`render_all` (all links relative, so it works from dis
     tasks/<task>.html          one page per task: results, compute cost, runs, figures
     tasks/<task>/*.svg         the task's figures (made by the ``figures`` callback)
     paper.html                 the paper's Tables 1-3 next to ours, and its claims checked
-    table{1,2,3}_*.tex         our results in the layout of the paper's Tables 1-3
-    paper_vs_ours_table{N}.tex the paper's numbers beside ours, per paper table
+    table{1,2,3}_*.tex         our ceiling-control results in the layout of the paper's
+                               Tables 1-3 (the paper's semantics)
+    table{1,2,3}_*_direct.tex  the same layout for the direct-control tasks (beyond the paper)
+    paper_vs_ours_table{N}.tex the paper's numbers beside ours (ceiling control), per table
+    paper_vs_ours_table{N}_direct.tex  the same beside our direct-control results
     paper_claims.txt           one line per claim of the paper's orderings, with a verdict
+
+Control: a task is ``ceiling`` (the paper's semantics: a policy's speed is a ceiling under
+SUMO's safety layer) or ``direct`` (the speed is applied as is; a task without the key). Only
+ceiling tasks make the paper's tables and its comparison; direct-control tasks go into the
+``_direct`` files, written only when they have data, and never stand in for the paper's
+columns, even when no ceiling task has data. The index groups its task sections by control,
+ceiling first.
 
 Determinism is a requirement: rendering the same input twice yields byte-identical files. No
 clock is read (a timestamp is printed only when the caller passes one), every collection is
@@ -44,6 +54,13 @@ import pandas as pd
 from benchmark.metric_registry import MetricSpec, get_metric
 from benchmark.report.aggregate import AGG_COLUMNS
 from benchmark.report.common import (
+    CONST_VMAX,
+    CONST_VMAX_BADGE,
+    CONST_VMAX_LEGEND,
+    CONTROL_NOTES,
+    CONTROL_ORDER,
+    CONTROL_TITLES,
+    DIRECT_CONTROL_CAPTION,
     MISSING,
     NOT_APPLICABLE_WHY,
     PROTOCOL_ORDER,
@@ -51,14 +68,17 @@ from benchmark.report.common import (
     LatexSafe,
     Meta,
     Stat,
+    control_rank,
     data_value,
     format_std,
     format_value,
     is_reference,
     latex_escape,
     order_methods,
+    slugify,
     stat_index,
     task_available,
+    task_control,
     task_sort_key,
     task_title,
     unique_slugs,
@@ -87,6 +107,9 @@ TASKS_DIR = "tasks"
 #: longer exist are removed on the next render (and nothing the report did not write is).
 LISTING_FILE = ".report-files"
 
+#: Protocols whose pages and index rows flag methods that do not beat Const-Vmax: on a
+#: trajectory task the constant max-speed policy is what the safety layer gives for free.
+CONST_VMAX_PROTOCOLS: frozenset[str] = frozenset({"trajectory"})
 
 
 @dataclass(frozen=True)
@@ -109,6 +132,18 @@ class LatexTableSpec:
     metrics: tuple[str, ...]
     wide: bool
     lead: str
+
+    def filename_for(self, control: str) -> str:
+        """Output file of the table of ``control`` tasks: ``filename`` for ceiling control
+        (the paper's table), ``<stem>_<control>.tex`` otherwise."""
+        if control == "ceiling":
+            return self.filename
+        stem, dot, ext = self.filename.rpartition(".")
+        return f"{stem}_{control}{dot}{ext}" if dot else f"{self.filename}_{control}"
+
+    def label_for(self, control: str) -> str:
+        """``\\label`` key of the table of ``control`` tasks (``label`` for ceiling control)."""
+        return self.label if control == "ceiling" else f"{self.label}-{control}"
 
 
 #: The paper's Tables 1-3, in output order.
@@ -236,6 +271,51 @@ def _best_methods(
     return {m for m, v in vals.items() if v == best}
 
 
+def _below_const_vmax(
+    stats: Mapping[tuple[str, str, str], Stat],
+    tasks_meta: Meta,
+    task_id: str,
+    methods: Sequence[str],
+    methods_meta: Meta,
+) -> tuple[str | None, set[str]]:
+    """Non-reference methods that do not beat Const-Vmax on a trajectory task.
+
+    The comparison is on the task's first primary metric, mean against mean, in the metric's
+    direction; a tie does not beat it.
+
+    Returns:
+        ``(metric, methods)``: the metric compared and the methods that do not beat
+        Const-Vmax on it; ``(None, set())`` when the task is not a trajectory task, has no
+        primary metric, or has no Const-Vmax row with a value of it.
+    """
+    meta = tasks_meta.get(task_id, {})
+    primary = list(meta.get("primary") or [])
+    if str(meta.get("protocol", "")) not in CONST_VMAX_PROTOCOLS or not primary:
+        return None, set()
+    metric = str(primary[0])
+    spec = get_metric(metric)
+    base = stats.get((task_id, CONST_VMAX, metric))
+    if spec.direction not in ("min", "max") or base is None or math.isnan(base.mean):
+        return None, set()
+    out: set[str] = set()
+    for m in methods:
+        st = stats.get((task_id, m, metric))
+        if st is None or is_reference(methods_meta, m) or math.isnan(st.mean):
+            continue
+        beats = st.mean < base.mean if spec.direction == "min" else st.mean > base.mean
+        if not beats:
+            out.add(m)
+    return metric, out
+
+
+def _vmax_legend(metric: str | None) -> str:
+    """The Const-Vmax marker's legend, naming the metric compared when one is given."""
+    if metric is None:
+        return CONST_VMAX_LEGEND.format(metric="the task's first primary metric")
+    return CONST_VMAX_LEGEND.format(
+        metric=f"{get_metric(metric).label}, the task's first primary metric")
+
+
 # --------------------------------------------------------------------------------------------
 # LaTeX views
 # --------------------------------------------------------------------------------------------
@@ -271,7 +351,14 @@ class TexGroup:
 
 @dataclass(frozen=True)
 class TexTable:
+    """One LaTeX results table of one control group (``filename``, ``label`` and the caption's
+    ``lead`` already say which)."""
+
     spec: LatexTableSpec
+    control: str
+    filename: str
+    label: str
+    lead: str
     env: str
     colspec: str
     groups: tuple[TexGroup, ...]
@@ -291,14 +378,30 @@ def _build_tex_table(
     stats: Mapping[tuple[str, str, str], Stat],
     methods_meta: Mapping[str, Mapping[str, Any]],
     tasks_meta: Mapping[str, Mapping[str, Any]],
+    control: str = "ceiling",
 ) -> TexTable | None:
-    """Build one paper table, or ``None`` when no available task of its protocol has data."""
+    """Build one paper table from the tasks of one control.
+
+    Args:
+        spec: The paper table.
+        stats: Aggregated statistics.
+        methods_meta: Method metadata.
+        tasks_meta: Task metadata.
+        control: ``"ceiling"`` builds the paper's table; any other control builds the same
+            layout from its tasks only, captioned as beyond the paper.
+
+    Returns:
+        The table, or ``None`` when no available task of its protocol and control has data.
+    """
     # Tasks that say which paper table they belong to ("paper_table") are placed by it, so
-    # sanity tasks of the same protocol (no paper table) stay out of the paper's layout.
+    # sanity tasks of the same protocol (no paper table) stay out of the paper's layout. Each
+    # control is its own table: a direct-control result never fills a paper column, not even
+    # when no ceiling task has data.
     table_no = LATEX_TABLES.index(spec) + 1
     proto_tasks = sorted(
         (t for t, m in tasks_meta.items() if m.get("protocol") == spec.protocol
-         and m.get("paper_table", table_no) == table_no),
+         and m.get("paper_table", table_no) == table_no
+         and task_control(tasks_meta, t) == control),
         key=lambda t: task_sort_key(tasks_meta, t),
     )
     tasks = [t for t in proto_tasks if task_available(tasks_meta, t)]
@@ -353,6 +456,10 @@ def _build_tex_table(
     not_applicable = tuple(_not_applicable(methods_meta, spec.protocol, methods))
     return TexTable(
         spec=spec,
+        control=control,
+        filename=spec.filename_for(control),
+        label=spec.label_for(control),
+        lead=spec.lead if control == "ceiling" else f"{spec.lead} {DIRECT_CONTROL_CAPTION}",
         env="table*" if spec.wide else "table",
         colspec="l" + "c" * (k * len(tasks)),
         groups=groups,
@@ -394,6 +501,7 @@ class HtmlCell:
     n: int = 0
     best: bool = False
     missing_text: str = MISSING
+    below_vmax: bool = False
 
 
 @dataclass(frozen=True)
@@ -420,9 +528,12 @@ class RunLink:
 
 @dataclass(frozen=True)
 class TaskRow:
+    """One method's row of a task page; ``below_vmax``: it does not beat Const-Vmax."""
+
     method: str
     method_href: str
     reference: bool
+    below_vmax: bool
     cells: tuple[HtmlCell, ...]
     status: str
     n_finished: int
@@ -449,18 +560,23 @@ class TaskView:
     title: str
     protocol: str
     protocol_title: str
+    control: str
+    control_title: str
+    control_note: str
     dataset: str
     description: str
     available: bool
     unavailable_reason: str
     status: str
     paper_table: str
+    paper_anchor: str
     metrics: tuple[MetricHeader, ...]
     rows: tuple[TaskRow, ...]
     not_applicable: tuple[str, ...]
     not_applicable_why: str
     figures: tuple[FigureView, ...]
     figure_notes: tuple[str, ...]
+    vmax_legend: str
 
 
 @dataclass(frozen=True)
@@ -472,6 +588,23 @@ class OverviewRow:
     metric: MetricHeader | None
     cells: tuple[HtmlCell, ...]
     unavailable_reason: str
+
+
+@dataclass(frozen=True)
+class ControlGroup:
+    """The index's section of one control: its tasks and their overview rows.
+
+    ``vmax_legend`` is the Const-Vmax marker's legend when a cell of the group carries the
+    marker, else "".
+    """
+
+    control: str
+    slug: str
+    title: str
+    note: str
+    tasks: tuple[TaskView, ...]
+    overview: tuple[OverviewRow, ...]
+    vmax_legend: str
 
 
 @dataclass(frozen=True)
@@ -502,7 +635,12 @@ class RunRow:
 
 @dataclass(frozen=True)
 class SiteView:
-    """Everything a page template needs; one instance per render."""
+    """Everything a page template needs; one instance per render.
+
+    ``groups`` are the index's control groups (ceiling first); ``comparisons`` the paper's
+    (ceiling-control) comparisons of Tables 1-3, ``direct_comparisons`` the direct-control
+    ones that have a number of ours; ``vmax_badge`` the text of the Const-Vmax marker.
+    """
 
     title: str
     generated_at: str | None
@@ -510,11 +648,13 @@ class SiteView:
     status: str
     methods: tuple[str, ...]
     method_slugs: dict[str, str]
-    overview: tuple[OverviewRow, ...]
+    groups: tuple[ControlGroup, ...]
     tasks: tuple[TaskView, ...]
     cards: tuple[MethodCard, ...]
     comparisons: tuple[ComparisonTable, ...]
+    direct_comparisons: tuple[ComparisonTable, ...]
     runs: tuple[RunRow, ...]
+    vmax_badge: str = CONST_VMAX_BADGE
 
 
 @dataclass(frozen=True)
@@ -530,13 +670,15 @@ def _metric_header(name: str) -> MetricHeader:
     return MetricHeader(spec.name, spec.label, spec.unit, spec.direction, spec.description)
 
 
-def _html_cell(st: Stat | None, metric: str, best: bool, applicable: bool = True) -> HtmlCell:
+def _html_cell(st: Stat | None, metric: str, best: bool, applicable: bool = True,
+               below_vmax: bool = False) -> HtmlCell:
     if st is None:
         return HtmlCell(missing=True, missing_text=MISSING if applicable else "n/a")
     fmt = get_metric(metric).fmt
     return HtmlCell(
         False, data_value(st.mean), format_value(st.mean, fmt),
         format_value(st.ci_low, fmt), format_value(st.ci_high, fmt), st.n, best,
+        below_vmax=below_vmax,
     )
 
 
@@ -620,6 +762,11 @@ def _source_method(label: str) -> str:
     return base if sep and base and tail.endswith(")") else label
 
 
+def _task_href(slug: str) -> str:
+    """Link from the site root to a task's page."""
+    return f"{TASKS_DIR}/{quote(slug)}.html"
+
+
 def _build_task_view(
     task_id: str,
     slug: str,
@@ -630,7 +777,10 @@ def _build_task_view(
     method_slugs: Mapping[str, str],
     link_prefix: str,
     figures: TaskFigures,
+    direct_tables: frozenset[int] = frozenset(),
 ) -> TaskView:
+    """One task's page view; ``direct_tables`` are the paper tables whose direct-control
+    comparison is on ``paper.html`` (where a direct task's paper link leads)."""
     meta = tasks_meta.get(task_id, {})
     metrics = _task_metrics(tasks_meta, task_id, stats)
     task_runs = runs[runs["task_id"] == task_id]
@@ -638,6 +788,8 @@ def _build_task_view(
         [m for (t, m, _x) in stats if t == task_id] + list(task_runs["method"]), methods_meta
     )
     best = {x: _best_methods(stats, task_id, x, methods, methods_meta) for x in metrics}
+    vmax_metric, below_vmax = _below_const_vmax(stats, tasks_meta, task_id, methods,
+                                                methods_meta)
     # Task pages live one folder below the site root.
     prefix = "../" + link_prefix
     rows = []
@@ -666,6 +818,7 @@ def _build_task_view(
             method=m,
             method_href=f"../index.html#{method_slugs[m]}",
             reference=is_reference(methods_meta, m),
+            below_vmax=m in below_vmax,
             cells=tuple(_html_cell(stats.get((task_id, m, x)), x, m in best[x]) for x in metrics),
             status=status,
             n_finished=len(fin),
@@ -680,20 +833,30 @@ def _build_task_view(
     protocol = str(meta.get("protocol", ""))
     not_applicable = tuple(_not_applicable(methods_meta, protocol, methods)) if protocol else ()
     table = meta.get("paper_table")
+    control = task_control(tasks_meta, task_id)
+    table_no = table if isinstance(table, int) and not isinstance(table, bool) else None
+    # A direct-control task is set beside the paper's table, not a reproduction of it: its
+    # link leads to the direct comparison when there is one.
+    paper_anchor = "" if table_no is None else f"paper-table-{table_no}" + (
+        "-direct" if control == "direct" and table_no in direct_tables else "")
     return TaskView(
         task_id=task_id,
         slug=f"task-{slug}",
         page=f"{TASKS_DIR}/{slug}.html",
-        href=f"{TASKS_DIR}/{quote(slug)}.html",
+        href=_task_href(slug),
         title=task_title(tasks_meta, task_id),
         protocol=protocol,
         protocol_title=PROTOCOL_TITLES.get(protocol, protocol or "unknown protocol"),
+        control=control,
+        control_title=CONTROL_TITLES.get(control, f"{control} control"),
+        control_note=CONTROL_NOTES.get(control, ""),
         dataset=str(meta.get("dataset", "")),
         description=str(meta.get("description", "")),
         available=task_available(tasks_meta, task_id),
         unavailable_reason=str(meta.get("unavailable_reason", "") or ""),
         status=_counts_text(task_runs["status"].value_counts().to_dict()),
-        paper_table=str(table) if isinstance(table, int) and not isinstance(table, bool) else "",
+        paper_table="" if table_no is None else str(table_no),
+        paper_anchor=paper_anchor,
         metrics=tuple(_metric_header(x) for x in metrics),
         rows=tuple(rows),
         not_applicable=not_applicable,
@@ -701,6 +864,7 @@ def _build_task_view(
         figures=tuple(FigureView(f.title, f.caption, f"{quote(slug)}/{quote(f.path, safe='/')}")
                       for f in figures.figures),
         figure_notes=tuple(figures.notes),
+        vmax_legend=_vmax_legend(vmax_metric) if below_vmax else "",
     )
 
 
@@ -723,6 +887,52 @@ def _build_card(name: str, slug: str, meta: Mapping[str, Any]) -> MethodCard:
         cite=str(meta.get("cite", "") or ""),
         notes=str(meta.get("notes", "") or ""),
         protocols=tuple(str(p) for p in protocols) if protocols is not None else None,
+    )
+
+
+def _build_group(
+    control: str,
+    tasks: Sequence[TaskView],
+    stats: Mapping[tuple[str, str, str], Stat],
+    methods: Sequence[str],
+    methods_meta: Meta,
+    tasks_meta: Meta,
+) -> ControlGroup:
+    """The index section of one control: one overview row per (task, primary metric)."""
+    overview: list[OverviewRow] = []
+    flagged = False
+    for tv in tasks:
+        has_data = any(not c.missing for r in tv.rows for c in r.cells)
+        meta = tasks_meta.get(tv.task_id)
+        primary = list(meta.get("primary", [])) if meta is not None else [
+            h.name for h in tv.metrics
+        ]
+        if not tv.available and not has_data:
+            overview.append(OverviewRow(tv.task_id, tv.href, tv.title, tv.protocol_title, None,
+                                        (), tv.unavailable_reason or "not available"))
+            continue
+        na = set(tv.not_applicable)
+        vmax_metric, below = _below_const_vmax(stats, tasks_meta, tv.task_id, methods,
+                                               methods_meta)
+        flagged = flagged or bool(below)
+        for metric in primary:
+            best = _best_methods(stats, tv.task_id, metric, methods, methods_meta)
+            overview.append(OverviewRow(
+                tv.task_id, tv.href, tv.title, tv.protocol_title, _metric_header(metric),
+                tuple(_html_cell(stats.get((tv.task_id, m, metric)), metric, m in best,
+                                 applicable=m not in na,
+                                 below_vmax=metric == vmax_metric and m in below)
+                      for m in methods),
+                "",
+            ))
+    return ControlGroup(
+        control=control,
+        slug=f"control-{slugify(control)}",
+        title=CONTROL_TITLES.get(control, f"{control} control"),
+        note=CONTROL_NOTES.get(control, ""),
+        tasks=tuple(tasks),
+        overview=tuple(overview),
+        vmax_legend=_vmax_legend(None) if flagged else "",
     )
 
 
@@ -752,36 +962,28 @@ def _build_site(
         [m for (_t, m, _x) in stats] + list(runs["method"]) + list(methods_meta), methods_meta
     )
     method_slugs = unique_slugs(methods, "method")
+    # Links to the task pages are known before the pages are built, so the comparisons (which
+    # the pages link to) can be built first.
+    hrefs = {t: _task_href(page_slugs[t]) for t in task_ids}
+    comparisons = build_comparisons(stats, methods_meta, tasks_meta, hrefs, "ceiling")
+    # The paper's comparison is always shown (it prints the published numbers even where
+    # ours are missing); the direct-control one only where it has a number of ours.
+    direct = tuple(c for c in build_comparisons(stats, methods_meta, tasks_meta, hrefs,
+                                                "direct") if c.measured)
     tasks = tuple(
         _build_task_view(t, page_slugs[t], stats, runs, methods_meta, tasks_meta,
-                         method_slugs, link_prefix, figures.get(t, TaskFigures()))
+                         method_slugs, link_prefix, figures.get(t, TaskFigures()),
+                         frozenset(c.number for c in direct))
         for t in task_ids
     )
 
-    overview: list[OverviewRow] = []
-    for tv in tasks:
-        has_data = any(not c.missing for r in tv.rows for c in r.cells)
-        meta = tasks_meta.get(tv.task_id)
-        primary = list(meta.get("primary", [])) if meta is not None else [
-            h.name for h in tv.metrics
-        ]
-        if not tv.available and not has_data:
-            overview.append(OverviewRow(tv.task_id, tv.href, tv.title, tv.protocol_title, None,
-                                        (), tv.unavailable_reason or "not available"))
-            continue
-        na = set(tv.not_applicable)
-        for metric in primary:
-            best = _best_methods(stats, tv.task_id, metric, methods, methods_meta)
-            overview.append(OverviewRow(
-                tv.task_id, tv.href, tv.title, tv.protocol_title, _metric_header(metric),
-                tuple(_html_cell(stats.get((tv.task_id, m, metric)), metric, m in best,
-                                 applicable=m not in na)
-                      for m in methods),
-                "",
-            ))
+    groups = tuple(
+        _build_group(control, [tv for tv in tasks if tv.control == control], stats,
+                     methods, methods_meta, tasks_meta)
+        for control in sorted({tv.control for tv in tasks}, key=lambda c: (control_rank(c), c))
+    )
 
     cards = tuple(_build_card(m, method_slugs[m], methods_meta.get(m, {})) for m in methods)
-    hrefs = {tv.task_id: tv.href for tv in tasks}
     rank = {t: i for i, t in enumerate(task_ids)}
     m_rank = {m: i for i, m in enumerate(methods)}
     run_rows = tuple(
@@ -793,8 +995,6 @@ def _build_site(
             rank.get(str(r.task_id), len(rank)), m_rank.get(str(r.method), len(m_rank)),
             int(r.rep), str(r.run_id)))
     )
-    comparisons = build_comparisons(stats, methods_meta, tasks_meta,
-                                    {tv.task_id: tv.href for tv in tasks})
     return SiteView(
         title=title,
         generated_at=generated_at,
@@ -802,10 +1002,11 @@ def _build_site(
         status=_counts_text(runs["status"].value_counts().to_dict()),
         methods=tuple(methods),
         method_slugs=dict(method_slugs),
-        overview=tuple(overview),
+        groups=groups,
         tasks=tasks,
         cards=cards,
         comparisons=comparisons,
+        direct_comparisons=direct,
         runs=run_rows,
     )
 
@@ -919,10 +1120,15 @@ def render_all(
 ) -> list[Path]:
     """Write the paper's Tables 1-3 (LaTeX), the paper comparison and the HTML site.
 
-    A LaTeX results table is written only when at least one *available* task of its protocol
-    has results; unavailable tasks of that protocol get a note in its caption. The paper
-    comparison (``paper.html``, ``paper_vs_ours_table{1,2,3}.tex``, ``paper_claims.txt``) is
-    always written: it shows the published numbers even where ours are not measured yet.
+    Each paper table is split by the tasks' ``control``: the ceiling-control tasks (the
+    paper's semantics) make ``table{N}_*.tex``, the direct-control ones (beyond the paper)
+    ``table{N}_*_direct.tex`` in the same layout. Either file is written only when at least
+    one *available* task of its protocol and control has results; unavailable tasks of that
+    protocol and control get a note in its caption. The paper comparison (``paper.html``,
+    ``paper_vs_ours_table{1,2,3}.tex``, ``paper_claims.txt``) uses the ceiling-control tasks
+    only and is always written: it shows the published numbers even where ours are not
+    measured yet. ``paper_vs_ours_table{N}_direct.tex`` (and a section of ``paper.html``)
+    compares the paper with the direct-control tasks, when they have results.
 
     Args:
         agg: Output of :func:`benchmark.report.aggregate`.
@@ -934,7 +1140,8 @@ def render_all(
             ``order``, an integer placing the method before alphabetical order).
         tasks_meta: Task id -> metadata (``dataset, paper_name, protocol, primary,
             secondary, description, available, unavailable_reason`` and optionally
-            ``paper_table``, the number of the paper table the task reproduces).
+            ``paper_table``, the number of the paper table the task reproduces, and
+            ``control``, ``"ceiling"`` or ``"direct"``; missing means ``"direct"``).
         out_dir: Directory to write into (created if needed).
         title: Title of the HTML pages.
         generated_at: Optional timestamp text printed in the page footer; nothing
@@ -947,9 +1154,10 @@ def render_all(
             are embedded in that page.
 
     Returns:
-        The written paths, in order: the LaTeX results tables that were rendered, the three
-        ``paper_vs_ours_table{N}.tex``, ``paper_claims.txt``, ``index.html``, ``paper.html``,
-        then each task page followed by its figure files.
+        The written paths, in order: the LaTeX results tables that were rendered (per paper
+        table, the ceiling one then the direct one), the three ``paper_vs_ours_table{N}.tex``
+        (each followed by its ``_direct`` twin when written), ``paper_claims.txt``,
+        ``index.html``, ``paper.html``, then each task page followed by its figure files.
 
     Raises:
         ValueError: if ``agg`` or ``runs`` lacks required columns, or a figure path leaves
@@ -973,9 +1181,10 @@ def render_all(
     tex_env = latex_environment()
     tex_template = tex_env.get_template("results_table.tex.j2")
     for spec in LATEX_TABLES:
-        table = _build_tex_table(spec, stats, methods_meta, tasks_meta)
-        if table is not None:
-            written.append(_write(out_dir / spec.filename, tex_template.render(t=table)))
+        for control in CONTROL_ORDER:
+            table = _build_tex_table(spec, stats, methods_meta, tasks_meta, control)
+            if table is not None:
+                written.append(_write(out_dir / table.filename, tex_template.render(t=table)))
 
     task_ids = _site_tasks(stats, runs, tasks_meta)
     page_slugs = unique_slugs(task_ids)
@@ -998,8 +1207,12 @@ def render_all(
                        page_slugs=page_slugs, figures=task_figures)
 
     compare_template = tex_env.get_template("paper_compare.tex.j2")
+    direct_of = {c.number: c for c in site.direct_comparisons}
     for comp in site.comparisons:
         written.append(_write(out_dir / comp.filename, compare_template.render(t=comp)))
+        if comp.number in direct_of:
+            extra = direct_of[comp.number]
+            written.append(_write(out_dir / extra.filename, compare_template.render(t=extra)))
     written.append(_write(out_dir / "paper_claims.txt", claims_text(site.comparisons)))
 
     html_env = html_environment()
