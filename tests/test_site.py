@@ -122,6 +122,21 @@ def test_task_page_shows_cost_and_command(site: dict[str, Any]) -> None:
     assert '<img src="tiny-trajectory-v0/position_time.svg"' in html
 
 
+def test_tasks_are_grouped_by_control(site: dict[str, Any]) -> None:
+    # The tiny -v0 tasks run are direct control: they sit in the direct group of the index,
+    # after the ceiling group, and their pages say so; no paper-layout table is made of them.
+    index = site["files"]["index.html"].decode()
+    direct = index.index('<h3 id="control-direct">Direct control (learned safety; beyond the '
+                         'paper)</h3>')
+    if 'id="control-ceiling"' in index:
+        assert index.index('id="control-ceiling"') < direct
+    assert index.index('<span class="n">tiny/trajectory-v0</span>') > direct
+    page = site["files"]["tasks/tiny-trajectory-v0.html"].decode()
+    assert '<span class="badge control direct">direct control</span>' in page
+    assert not [f for f in site["files"] if f.startswith("table") and
+                not f.endswith("_direct.tex")]
+
+
 # --------------------------------------------------------------------------------------------
 # In a real browser
 # --------------------------------------------------------------------------------------------
@@ -174,10 +189,11 @@ def _check_site(driver: Any, index_url: str, screenshot: Path | None) -> None:
     from selenium.webdriver.common.by import By
 
     driver.get(index_url)
-    chrome.wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, "#overview-table tbody tr"),
+    chrome.wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, "#overview-direct tbody tr"),
              "the overview table")
     # The leaderboard: sort the tasks by a method's score, then reverse.
-    _sort_twice(driver, "#overview-table", "CFM-default")
+    # The tiny -v0 tasks are direct control, so they sit in the direct group's table.
+    _sort_twice(driver, "#overview-direct", "CFM-default")
     if screenshot is not None:
         screenshot.parent.mkdir(parents=True, exist_ok=True)
         driver.execute_script("window.scrollTo(0, 0);")
