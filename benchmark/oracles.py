@@ -82,9 +82,11 @@ def idm_on_observation(obs: np.ndarray, n_lanes: int, v_max: float, *, step_leng
         (signal < 0.25) | ((signal < 0.75) & can_stop))
     follow = _idm_substeps(v, v0, np.where(has_leader, gap, np.inf), v_lead, True, step_length,
                            params)
-    stop = _idm_substeps(v, v0, np.where(stop_line, np.maximum(sig_dist - STOPLINE_MARGIN, 0.0),
-                                         np.inf),
-                         np.zeros_like(v), False, step_length, params)
+    stop_gap = np.maximum(sig_dist - STOPLINE_MARGIN, 0.0)
+    stop = _idm_substeps(v, v0, np.where(stop_line, stop_gap, np.inf), np.zeros_like(v), False,
+                         step_length, params)
+    # As SUMO's IDM stopSpeed: at the line (gap under 1 cm) the answer is to stand.
+    stop = np.where(stop_gap < 0.01, 0.0, stop)
     nxt = np.minimum(follow, np.where(stop_line, stop, np.inf))
     lo = np.maximum(v - params.emergency_decel * step_length, 0.0)
     hi = np.minimum(v + params.accel * step_length, v0)
@@ -106,6 +108,9 @@ def _idm_substeps(v: np.ndarray, v0: np.ndarray, gap: np.ndarray, v_lead: np.nda
         inter = np.where(finite, (s_star / np.maximum(np.where(finite, g, 1.0), 1e-6)) ** 2, 0.0)
         acc = p.accel * (1.0 - (speed / np.maximum(v0, 1e-6)) ** p.delta - inter)
         new = np.maximum(speed + acc * h, 0.0)
+        # A sub-step that reached the obstacle stands (at zero speed the law's interaction
+        # term vanishes without a standstill gap, and it would drive on).
+        new = np.where(finite & (g <= 0.0), 0.0, new)
         g = np.where(finite, g - (0.5 * (speed + new) - v_lead) * h, g)
         speed = new
     return speed

@@ -23,7 +23,7 @@ import pytest
 from pettingzoo.test import parallel_api_test
 
 from benchmark import sumo as _sumo
-from benchmark.env.core import FAR, N_FEATURES, StepBatch, TrafficSim, feature_index
+from benchmark.env.core import FAR, FEATURE_NAMES, N_FEATURES, StepBatch, TrafficSim, feature_index
 from benchmark.env.parallel import TrafficParallelEnv, make_parallel_env
 from benchmark.scenario import Scenario, build
 
@@ -530,3 +530,28 @@ def test_sumo_tools_are_found_when_sumo_home_points_at_data_only(tmp_path: Path,
         assert tmp_path not in found.parents
     finally:
         _sumo.sumo_home.cache_clear()
+
+
+@pytest.mark.sumo
+def test_signal_feature_is_the_state_the_next_step_meets(tiny_scenario: Scenario) -> None:
+    """SUMO switches a signal at the start of a step: the observation must show the state
+    that will govern the next move, so a vehicle waiting at the line never moves off on an
+    observed red (before the fix, HZ-3's demonstrations had 388 such rows)."""
+    from benchmark.demos import record
+    from benchmark.experts import expert_route_file, get_expert
+
+    rf = expert_route_file(tiny_scenario, get_expert("idm"))
+    with _sim(tiny_scenario, seed=0, horizon=240.0, controlled=False, route_file=rf) as sim:
+        d = record(sim)
+        m = len(sim.lane_ids)
+    f = d.obs[:, m:]
+    # Standing at the stop position: SUMO stops 1 m before a closed line (IDM creeps up to it).
+    waiting = ((f[:, FEATURE_NAMES.index("speed")] < 0.1)
+               & (f[:, FEATURE_NAMES.index("signal_distance")] <= 1.05) & ~d.terminal
+               & ~d.truncated)
+    on_red = waiting & (f[:, FEATURE_NAMES.index("signal")] == 0.0)
+    on_green = waiting & (f[:, FEATURE_NAMES.index("signal")] == 1.0)
+    assert on_red.sum() > 20 and on_green.sum() > 0
+    assert np.all(d.action[on_red] == 0.0)
+    # ... and each green the waiting queue sees is one it moves off on at once.
+    assert np.all(d.action[on_green] > 0.0)

@@ -17,7 +17,9 @@ index   feature                unit    definition
 M+0     lane length            m       length of that lane
 M+1     speed limit            m/s     speed limit of that lane
 M+2     signal                 --      state of the signal link the vehicle will use at
-                                       the end of its lane: 1 green, 0.5 yellow, 0 red;
+                                       the end of its lane *during the next step* (the
+                                       one its action meets; SUMO switches signals at
+                                       the start of a step): 1 green, 0.5 yellow, 0 red;
                                        1 if that link has no signal or the vehicle is
                                        already inside the junction
 M+3     speed                  m/s     own speed
@@ -376,6 +378,7 @@ class TrafficSim:
         self._cur: dict[str, np.ndarray] = {}
         self._colliding: set[tuple[str, str]] = set()
         self._safety_types: dict[tuple[float, ...], str] = {}  # dynamic types die with load()
+        self._tls_phases: dict[tuple[str, str], list[str]] = {}
         self._obs = np.zeros((0, self.obs_dim), dtype=np.float32)
         self._speed = np.zeros(0)
         self._done = False
@@ -590,6 +593,30 @@ class TrafficSim:
         nxt = route[p + 1] if p + 1 < len(route) else None
         self._combo_of[i] = self._combo.get((k, nxt), 0) if nxt is not None else 0
 
+    def _signal_ahead(self, current: list[str], now: float) -> list[str]:
+        """Each signal's state during the next step: its next phase's if it switches now.
+
+        Reads the running programs' phases once per episode (signal plans are static here);
+        a program that was changed through TraCI is re-read when its id changes.
+        """
+        tl = self._ls.trafficlight
+        out = list(current)
+        for k, tls in enumerate(self._tls_ids):
+            if tl.getNextSwitch(tls) > now + 1e-9:
+                continue
+            prog = tl.getProgram(tls)
+            phases = self._tls_phases.get((tls, prog))
+            if phases is None:
+                logic = next((lg for lg in tl.getAllProgramLogics(tls) if lg.programID == prog),
+                             None)
+                phases = [ph.state for ph in logic.phases] if logic is not None else []
+                self._tls_phases[(tls, prog)] = phases
+            if phases:
+                nxt = phases[(tl.getPhase(tls) + 1) % len(phases)]
+                if len(nxt) == len(current[k]):
+                    out[k] = nxt
+        return out
+
     def _advance(self) -> list[str]:
         """One SUMO step, then read every vehicle and rebuild all observations (vectorised)."""
         ls = self._ls
@@ -645,14 +672,21 @@ class TrafficSim:
         in_junction = lk >= n_normal
 
         # Signals: one concatenated state string per step, read through precomputed offsets.
+        # ``states`` governed the step just taken (SUMO switches a signal at the start of a
+        # step, before vehicles move): red-light violations are judged by it. The observation
+        # shows ``ahead``, the state that will govern the *next* step, i.e. the one the
+        # policy's action meets (else a vehicle at a red that turns green this instant sees
+        # red one step too long, and one approaching a light that turns yellow sees green).
         if self._tls_ids:
             gs = ls.trafficlight.getRedYellowGreenState
-            states = np.frombuffer("".join(map(gs, self._tls_ids)).encode(), dtype=np.uint8)
+            cur = list(map(gs, self._tls_ids))
+            states = np.frombuffer("".join(cur).encode(), dtype=np.uint8)
+            ahead = np.frombuffer("".join(self._signal_ahead(cur, now)).encode(), dtype=np.uint8)
         else:
-            states = np.zeros(1, dtype=np.uint8)
+            states = ahead = np.zeros(1, dtype=np.uint8)
         off = self._sig_off[combo]
         has_sig = off >= 0
-        ch = np.where(has_sig, states[np.maximum(off, 0)], ord("G"))
+        ch = np.where(has_sig, ahead[np.maximum(off, 0)], ord("G"))
         signal = _SIGNAL_LUT[ch]
         lane_len = self._lane_len[lk]
         sig_dist = np.where(has_sig, np.minimum(lane_len - pos, FAR), FAR)
