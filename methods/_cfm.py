@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
+import math
 import multiprocessing as mp
 import os
 from pathlib import Path
@@ -24,43 +25,72 @@ from methods._calibration import KRAUSS_SPACE, CalibrationResult, ParamSpace, Pa
 FIXED = {"speedDev": 0.0}
 
 
-def krauss_space(step_length: float) -> ParamSpace:
+def krauss_space(step_length: float, dynamics: Any = None) -> ParamSpace:
     """The Krauss space with tau >= the step length (SUMO's Krauss is not collision-free
-    with a reaction time below its action step)."""
+    with a reaction time below its action step).
+
+    With the task's ``dynamics`` (``accel``/``decel``), ``accel`` and ``decel`` are bounded by
+    them: every learned policy is held to that envelope by the environment, so a calibrated
+    model must not win by accelerating or braking harder than the learners may (measured on
+    the committed hz3 paper runs before this bound: CFM-RS accelerated at up to 2.51 m/s^2,
+    CFM-TS braked at up to 6.0 m/s^2, against the task's 2 / 4).
+    """
+    caps = {} if dynamics is None else {"accel": float(dynamics.accel),
+                                        "decel": float(dynamics.decel)}
     specs = []
     for s in KRAUSS_SPACE.specs:
         if s.name == "tau" and s.low < step_length:
             s = dataclasses.replace(s, low=float(step_length), default=max(s.default, step_length))
+        cap = caps.get(s.name)
+        if cap is not None and cap < s.high:
+            # The largest grid point within the cap (the grid must still divide the box).
+            n = math.floor((cap - s.low) / s.step + 1e-9)
+            if n < 1:
+                raise ValueError(f"the task's {s.name} bound {cap:g} leaves no room in the "
+                                 f"search box [{s.low:g}, {s.high:g}] of {s.name}")
+            high = s.low + n * s.step
+            s = dataclasses.replace(s, high=high, default=min(s.default, high))
         specs.append(s)
     return ParamSpace(specs)
 
 
-def coarse_space(space: ParamSpace, max_factor: int = 4) -> ParamSpace:
+def coarse_space(space: ParamSpace, max_factor: int = 4, min_intervals: int = 3) -> ParamSpace:
     """The same box on a coarser grid: each step multiplied by the largest factor <= 4 that
-    keeps both bounds on the grid (tabu search's first, exploring stage)."""
+    keeps both bounds on the grid and leaves at least ``min_intervals`` coarse steps (tabu
+    search's first, exploring stage; a box of two coarse steps, e.g. accel bounded by the
+    task at [0.5, 2] m/s^2, would leave the exploration only its ends and its middle)."""
     specs = []
     for s in space.specs:
         n = round((s.high - s.low) / s.step)
-        k = next(f for f in range(max_factor, 0, -1) if n % f == 0)
+        k = next((f for f in range(max_factor, 0, -1) if n % f == 0 and n // f >= min_intervals),
+                 1)
         default = s.low + round((s.default - s.low) / (s.step * k)) * s.step * k
         specs.append(dataclasses.replace(s, step=s.step * k, default=min(default, s.high)))
     return ParamSpace(specs)
 
 
-def vtype_params(p: dict[str, float]) -> dict[str, float]:
-    """SUMO vType attributes of a parameter set (emergencyDecel never below decel)."""
+def vtype_params(p: dict[str, float], max_decel: float | None = None) -> dict[str, float]:
+    """SUMO vType attributes of a parameter set.
+
+    ``emergencyDecel`` is the task's ``max_decel`` (the hardest braking a policy may use) when
+    given, so the calibrated model stays inside the same envelope as the learners; without
+    it, max(4.5, decel) as before (never below decel).
+    """
+    if max_decel is not None:
+        return {**p, **FIXED, "emergencyDecel": max(float(max_decel), float(p["decel"]))}
     return {**p, **FIXED, "emergencyDecel": max(4.5, float(p["decel"]))}
 
 
 def simulate(scenario: Any, step_length: float, horizon: float, seed: int,
-             params: dict[str, float], folder: str, base: str | None = None
-             ) -> tuple[dict[str, np.ndarray], int]:
+             params: dict[str, float], folder: str, base: str | None = None,
+             max_decel: float | None = None) -> tuple[dict[str, np.ndarray], int]:
     """One trial (runs in a worker process): Krauss with ``params`` drives; return the
     trajectory and the simulator steps spent."""
     from benchmark.env.core import TrafficSim
     from benchmark.experts import write_vtype_variant
 
-    rf = write_vtype_variant(scenario, "trial", "Krauss", vtype_params(params), folder=Path(folder),
+    rf = write_vtype_variant(scenario, "trial", "Krauss", vtype_params(params, max_decel),
+                             folder=Path(folder),
                              base=Path(base) if base else None)
     sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=step_length,
                      controlled=False, route_file=rf)
@@ -97,7 +127,8 @@ class TrialRunner:
     def __call__(self, batch: list[dict[str, float]]) -> list[float]:
         ctx = self.ctx
         args = [(ctx.scenario, ctx.task.step_length, ctx.profile.horizon, ctx.seed, p,
-                 str(self.folder), str(ctx.base_route_file)) for p in batch]
+                 str(self.folder), str(ctx.base_route_file), float(ctx.task.dynamics.decel))
+                for p in batch]
         if self._pool is None:
             outs = [simulate(*a) for a in args]
         else:

@@ -42,7 +42,8 @@ class CFMRS(Method):
     smoke = {"trials": 3}
 
     def fit(self, ctx: FitContext) -> None:
-        space = krauss_space(ctx.task.step_length)
+        space = krauss_space(ctx.task.step_length, ctx.task.dynamics)
+        self._max_decel = float(ctx.task.dynamics.decel)
         budget = n_trials(ctx, self.params.trials)
         workers = self.params.workers or ctx.n_workers
         with TrialRunner(ctx, workers) as objective:
@@ -54,4 +55,4 @@ class CFMRS(Method):
         save_result(self.result, folder)
 
     def policy(self) -> SumoModel:
-        return SumoModel("Krauss", vtype_params(self.best))
+        return SumoModel("Krauss", vtype_params(self.best, self._max_decel))

@@ -76,3 +76,29 @@ def test_random_search_gets_close(setting) -> None:
     assert rmse <= 4 * floor, (rmse, floor)
     assert abs(m.best["speedFactor"] - TRUTH["speedFactor"]) <= 0.1
     assert abs(m.best["accel"] - TRUTH["accel"]) <= 0.5
+
+
+def test_calibrated_models_stay_in_the_tasks_envelope(setting) -> None:
+    """The search box and the vType hold a calibrated Krauss to the task's accel / decel, the
+    envelope every learned policy is clipped to (no row wins by braking harder)."""
+    import numpy as np
+
+    from benchmark.tasks import Dynamics
+    from methods._cfm import vtype_params
+
+    task, _, sc, demos, _, _, _ = setting
+    space = krauss_space(1.0, Dynamics(accel=2.0, decel=4.0))
+    assert space["accel"].high == 2.0 and space["decel"].high == 4.0
+    assert space["accel"].default <= 2.0 and space["decel"].default <= 4.0
+    # The corner of the box that pushes hardest: strongest accel and braking, most dawdling.
+    corner = {"accel": 2.0, "decel": 4.0, "sigma": 1.0, "tau": 1.0, "minGap": 0.5,
+              "speedFactor": 1.3}
+    vt = vtype_params(corner, 4.0)
+    assert vt["emergencyDecel"] == 4.0
+    res = evaluate_trajectory(task, HORIZON, SumoModel("Krauss", vt), 99, demos, scenario=sc)
+    t, v, spd = (res.trajectory[k] for k in ("t", "vehicle", "speed"))
+    order = np.lexsort((t, v))
+    same = (v[order][1:] == v[order][:-1]) & np.isclose(np.diff(t[order]), 1.0)
+    dv = np.diff(spd[order])[same]
+    assert len(dv) > 100
+    assert dv.max() <= 2.0 + 1e-6 and dv.min() >= -4.0 - 1e-6
