@@ -1,7 +1,8 @@
 """Developer and user entry points: ``nox -s <session>``.
 
-    nox -s benchmark              every method on the trajectory tasks at the ci profile,
-                                  then reports/ci (about 10 minutes on 2 cores)
+    nox -s benchmark              every method on the trajectory tasks at the ci profile, under
+                                  ceiling control (-v1, the paper's) and direct control (-v0),
+                                  then reports/ci (about 20 minutes on 2 cores)
     nox -s benchmark -- --profile paper --jobs 2     the full benchmark, every task (hours)
     nox -s tables                 re-render reports/ from stored results (no training)
     nox -s tests                  the test suite (what CI runs)
@@ -40,10 +41,12 @@ def tests(session: nox.Session) -> None:
 
 @nox.session
 def benchmark(session: nox.Session) -> None:
-    """Run a profile and render reports/ (default: the ci profile on the trajectory tasks)."""
+    """Run a profile and render reports/ (default: the ci profile on the trajectory tasks of
+    both control tracks; the report shows the ceiling-control group, the paper's, first)."""
     _install(session)
     jobs = str(min(2, os.cpu_count() or 1))
-    args = session.posargs or ["--profile", "ci", "--tasks", "*/trajectory-v0", "--jobs", jobs]
+    args = session.posargs or ["--profile", "ci", "--tasks", "*/trajectory-v1", "*/trajectory-v0",
+                               "--jobs", jobs]
     session.run("python", "-m", "benchmark", "run", *args, "--report")
 
 

@@ -220,11 +220,12 @@ def test_report_from_stored_results_only_and_byte_identical(stored: Path, tmp_pa
     first = cli("report", "--profile", PROFILE, "--results", str(stored), "--out", str(out),
                 env=env)
     assert first.returncode == 0, first.stdout + first.stderr
-    for name in ("index.html", "table1_trajectory.tex"):
+    # The stored tasks are -v0 (direct control): their Table 1 is the direct-control group's.
+    for name in ("index.html", "table1_trajectory_direct.tex"):
         assert (out / name).is_file(), first.stdout
         assert f"wrote {out / name}" in first.stdout
     html = (out / "index.html").read_text()
-    tex = (out / "table1_trajectory.tex").read_text()
+    tex = (out / "table1_trajectory_direct.tex").read_text()
     for method in REFERENCE:
         assert method in html and method in tex
     for task in STORED_TASKS:
@@ -243,7 +244,7 @@ def test_report_from_stored_results_only_and_byte_identical(stored: Path, tmp_pa
     third = cli("report", "--profile", PROFILE, "--results", str(copy), "--out", str(out2),
                 env=env)
     assert third.returncode == 0, third.stderr
-    assert (out2 / "table1_trajectory.tex").read_bytes() == files1["table1_trajectory.tex"]
+    assert (out2 / "table1_trajectory_direct.tex").read_bytes() == files1["table1_trajectory_direct.tex"]
 
 
 @pytest.mark.sumo
@@ -270,9 +271,9 @@ def test_report_leaves_stale_runs_out_of_the_tables(stored: Path, tmp_path: Path
     page = (out / "tasks" / "hz1-trajectory-v0.html").read_text()
     assert 'badge stale' in page
     # Its number is in Table 1 only when asked for.
-    row = [ln for ln in (out / "table1_trajectory.tex").read_text().splitlines()
+    row = [ln for ln in (out / "table1_trajectory_direct.tex").read_text().splitlines()
            if ln.startswith("CFM-default")]
-    row_all = [ln for ln in (out_all / "table1_trajectory.tex").read_text().splitlines()
+    row_all = [ln for ln in (out_all / "table1_trajectory_direct.tex").read_text().splitlines()
                if ln.startswith("CFM-default")]
     assert row_all and row != row_all
     html, html_all = index, index_all

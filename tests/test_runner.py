@@ -104,7 +104,8 @@ def tasks_copy(folder: Path, wall_time: float | None = None) -> Path:
     """A copy of tasks.yaml; with ``wall_time``, tiny/krauss-sanity-v0's smoke budget is it."""
     text = DEFAULT_TASKS_PATH.read_text()
     if wall_time is not None:
-        old = ("  tiny/krauss-sanity-v0:\n    dataset: tiny\n    protocol: trajectory\n"
+        old = ("  tiny/krauss-sanity-v0:\n    control: direct\n    dataset: tiny\n"
+               "    protocol: trajectory\n"
                "    expert: krauss-sanity\n")
         assert text.count(old) == 1, "tasks.yaml layout drifted; update this test"
         head, tail = text.split(old)
