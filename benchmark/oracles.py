@@ -53,7 +53,8 @@ def _col(name: str, n_lanes: int) -> int:
 
 
 def idm_on_observation(obs: np.ndarray, n_lanes: int, v_max: float, *, step_length: float = 1.0,
-                       params: IdmParams = IdmParams()) -> np.ndarray:
+                       params: IdmParams = IdmParams(), use_next_limit: bool = True
+                       ) -> np.ndarray:
     """Next-step speeds the IDM law gives from the observation features (vectorised).
 
     Args:
@@ -62,6 +63,8 @@ def idm_on_observation(obs: np.ndarray, n_lanes: int, v_max: float, *, step_leng
         v_max: The vehicles' maximum speed (m/s).
         step_length: Seconds per step.
         params: The law's constants.
+        use_next_limit: Brake for a slower next lane (the ``next_speed_limit`` feature);
+            False gives the oracle of the paper's 11 features only.
 
     Returns:
         ``[N]`` speeds in ``[0, v_max]``.
@@ -88,6 +91,20 @@ def idm_on_observation(obs: np.ndarray, n_lanes: int, v_max: float, *, step_leng
     # As SUMO's IDM stopSpeed: at the line (gap under 1 cm) the answer is to stand.
     stop = np.where(stop_gap < 0.01, 0.0, stop)
     nxt = np.minimum(follow, np.where(stop_line, stop, np.inf))
+    if use_next_limit:
+        # A slower lane ahead (a turn's internal lane), as SUMO's IDM freeSpeed handles it:
+        # while faster than that limit, the start of the slower lane is a standing obstacle
+        # at max(distance, secure gap), the secure gap being the brake gap of the new limit
+        # (v T + v^2 / 2b); closer than the secure gap, never above the new limit.
+        v_next = obs[:, _col("next_speed_limit", n_lanes)]
+        to_end = np.maximum(obs[:, _col("lane_length", n_lanes)]
+                            - obs[:, _col("lane_position", n_lanes)], 0.0)
+        slower = ~in_junction & (v_next < v0 - 1e-6) & (v > v_next)
+        secure = v_next * params.tau + v_next ** 2 / (2.0 * params.decel)
+        brake = _idm_substeps(v, v0, np.where(slower, np.maximum(to_end, secure), np.inf),
+                              np.zeros_like(v), False, step_length, params)
+        brake = np.where(to_end < secure, np.minimum(brake, v_next), brake)
+        nxt = np.minimum(nxt, np.where(slower, brake, np.inf))
     lo = np.maximum(v - params.emergency_decel * step_length, 0.0)
     hi = np.minimum(v + params.accel * step_length, v0)
     return np.clip(nxt, lo, np.maximum(hi, lo)).clip(0.0, v_max)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from benchmark.demos import DemonstrationError, Demonstrations, record
-from benchmark.env.core import TrafficSim
+from benchmark.env.core import N_FEATURES, TrafficSim
 from benchmark.experts import expert_route_file, get_expert
 from benchmark.metrics import trajectory_rmse
 
@@ -41,7 +41,7 @@ def test_same_seed_gives_identical_files(tiny_scenario, tmp_path: Path) -> None:
 def test_rows_are_consistent(tiny_scenario) -> None:
     d = _demos(tiny_scenario, "idm", seed=1)
     m = len(d.meta["lane_ids"])
-    assert d.obs.shape == (d.n_rows, 11 + m)
+    assert d.obs.shape == (d.n_rows, N_FEATURES + m)
     np.testing.assert_allclose(d.obs[:, m + 3], d.speed, atol=1e-5)
     tr = d.transitions()
     inner = ~d.terminal & ~d.truncated

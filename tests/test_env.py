@@ -555,3 +555,31 @@ def test_signal_feature_is_the_state_the_next_step_meets(tiny_scenario: Scenario
     assert np.all(d.action[on_red] == 0.0)
     # ... and each green the waiting queue sees is one it moves off on at once.
     assert np.all(d.action[on_green] > 0.0)
+
+
+@pytest.mark.sumo
+def test_turn_next_limit_and_yield_features(tiny_scenario: Scenario) -> None:
+    """The route's next turn, the next lane's speed limit and the give-way flag, on the tiny
+    flow's six routes (route k % 6 of vehicle flow_k_0, benchmark/synthetic.py): 0-3 go
+    straight, 4 turns left (a permissive green), 5 turns right."""
+    from benchmark.demos import record
+
+    with _sim(tiny_scenario, seed=0, horizon=240.0, controlled=False) as sim:
+        d = record(sim)
+        m, ids = len(sim.lane_ids), list(sim.vehicle_ids)
+    f = d.obs[:, m:]
+    col = {n: FEATURE_NAMES.index(n) for n in FEATURE_NAMES}
+    route = np.array([int(ids[i].split("_")[1]) % 6 for i in d.vehicle])
+    approach = (f[:, col["exiting"]] < 0.5) & (f[:, col["signal_distance"]] < FAR)
+    for r, want in [(0, 0.0), (1, 0.0), (2, 0.0), (3, 0.0), (4, -1.0), (5, 1.0)]:
+        sel = approach & (route == r)
+        assert sel.sum() > 50
+        assert set(np.unique(f[sel, col["turn"]]).tolist()) == {want}
+        limit, nxt = f[sel, col["speed_limit"]], f[sel, col["next_speed_limit"]]
+        if want == 0.0:
+            np.testing.assert_allclose(nxt, limit)
+        else:  # a turn's junction-internal lane is slower than the road
+            assert np.all(nxt < limit - 1.0)
+    left = approach & (route == 4)
+    assert 0 < f[left, col["yield"]].sum() < left.sum()  # gives way on 'g', not on 'G' or red
+    assert np.all(f[~approach & (f[:, col["exiting"]] > 0.5), col["yield"]] == 0.0)

@@ -20,7 +20,8 @@ M = 3  # lanes in the one-hot
 def _obs(**feats: float) -> np.ndarray:
     base = {"lane_length": 300.0, "speed_limit": 11.11, "signal": 1.0, "speed": 10.0,
             "lane_position": 100.0, "signal_distance": FAR, "leader_speed": 11.11,
-            "leader_position": FAR, "gap": FAR, "is_leader": 1.0, "exiting": 0.0}
+            "leader_position": FAR, "gap": FAR, "is_leader": 1.0, "exiting": 0.0,
+            "next_speed_limit": 11.11, "turn": 0.0, "yield": 0.0}
     base.update(feats)
     o = np.zeros((1, M + len(FEATURE_NAMES)), dtype=np.float32)
     o[0, 0] = 1.0
@@ -62,6 +63,22 @@ def test_follows_a_leader_and_brakes_no_harder_than_emergency_decel() -> None:
     gentle = IdmParams(emergency_decel=2.0)
     o = _obs(speed=10.0, gap=5.0, leader_speed=0.0, is_leader=0.0)
     assert float(idm_on_observation(o, M, 11.11, params=gentle)[0]) == pytest.approx(8.0)
+
+
+def test_a_slower_turn_ahead_is_braked_for_as_sumo_does() -> None:
+    # SUMO's IDM freeSpeed: while faster than the next lane's limit, its start is a standing
+    # obstacle at max(distance, the limit's secure gap); closer than that gap, at most it.
+    near = dict(speed=9.0, lane_length=300.0, lane_position=290.0, next_speed_limit=6.0)
+    assert _next(**near) <= 6.0 + 1e-9
+    far = dict(near, speed=11.0, lane_position=100.0)
+    assert 10.0 < _next(**far) < 11.11  # 200 m away: barely matters
+    mid = dict(near, speed=11.0, lane_position=250.0)
+    assert _next(**mid) < 11.0  # 50 m away at 11 m/s: already braking
+    # Inside the junction (already on the slow lane) and with the paper's 11 features only,
+    # the next limit is not braked for.
+    o = _obs(**near)
+    assert float(idm_on_observation(o, M, 11.11, use_next_limit=False)[0]) > 9.0
+    assert _next(**dict(near, exiting=1.0)) > 9.0
 
 
 def test_state_classes_and_one_step_error_have_known_answers() -> None:

@@ -65,11 +65,11 @@ def test_red_light_obstacle_has_no_gap_term_and_crossing_on_red_is_penalised() -
 
 
 def test_handcrafted_reward_charges_the_crossing_once(tiny_scenario) -> None:
-    from benchmark.env.core import TrafficSim, feature_index
+    from benchmark.env.core import N_FEATURES, TrafficSim, feature_index
     from benchmark.reward import RED_LIGHT_PENALTY, HandcraftedReward
 
     m = len(TrafficSim(tiny_scenario, seed=0, horizon=1.0).lane_ids)
-    obs = np.zeros((2, 11 + m), np.float32)
+    obs = np.zeros((2, N_FEATURES + m), np.float32)
     obs[:, feature_index("speed", m)] = V_MAX
     obs[:, feature_index("gap", m)] = 200.0
     obs[:, feature_index("signal", m)] = 1.0
@@ -216,10 +216,13 @@ def test_greedy_prior_maximises_the_reward_of_the_next_state() -> None:
     behind a stopped queue 20 m ahead at 8 m/s it brakes to ~(20 - 3) / 3 m/s, not to the
     current state's v_des of 8.5; on a free road it accelerates as hard as allowed; before a
     red line it comes to a stop in front of it."""
+    from benchmark.env.core import N_FEATURES
     from benchmark.protocols import _action_space
     from benchmark.tasks import Dynamics
 
-    w = _action_space("residual", 12, Dynamics(accel=2.0, decel=4.0), 1.0, V_MAX)[2]
+    # obs_dim of one one-hot lane and the physical features.
+    w = _action_space("residual", N_FEATURES + 1, Dynamics(accel=2.0, decel=4.0), 1.0,
+                      V_MAX)[2]
     queue = _synthetic_obs(1, speed=8.0, gap=20.0, leader_speed=0.0)
     g = float(w.greedy(queue)[0])
     grid = np.linspace(4.0, 10.0, 6001)

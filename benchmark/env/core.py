@@ -34,7 +34,19 @@ M+7     leader position        m       that vehicle's position in its own lane (
 M+8     gap                    m       bumper-to-bumper distance to it (``FAR`` if none)
 M+9     is leader              0/1     1 if no vehicle is ahead on the same lane
 M+10    exiting                0/1     1 while the vehicle is inside a junction
+M+11    next speed limit       m/s     speed limit of the next lane the route takes (the
+                                       junction-internal lane of its next turn, slower
+                                       than the road on a turn); own speed limit if none
+M+12    turn                   --      direction of the route's next turn: -1 left (or
+                                       U-turn), 0 straight, +1 right; 0 if none
+M+13    yield                  0/1     1 if the link ahead gives way during the next step
+                                       (permissive green ``g``, or an unsignalised minor
+                                       link); 0 inside a junction
 ======  =====================  ======  ===================================================
+
+The first 11 physical features are the paper's; ``next speed limit``, ``turn`` and ``yield``
+were added because the expert brakes for them and no other feature shows them (measured with
+the expert's own formula on the observation, ``benchmark/oracles.py``: NOTES.md).
 
 Action: the speed for the next step in ``[0, v_max]`` (m/s). The environment clips it to the
 task's dynamics, ``[v - decel * dt, v + accel * dt]``, and to the vehicle's own maximum
@@ -78,10 +90,12 @@ from benchmark.scenario import Scenario, SumoOptions, sumo_command
 #: Cap for distances and gaps when nothing is ahead (m).
 FAR = 200.0
 #: Number of non-one-hot features.
-N_FEATURES = 11
+N_FEATURES = 14
 FEATURE_NAMES = ("lane_length", "speed_limit", "signal", "speed", "lane_position",
                  "signal_distance", "leader_speed", "leader_position", "gap", "is_leader",
-                 "exiting")
+                 "exiting", "next_speed_limit", "turn", "yield")
+#: The paper's features (the first 11 of :data:`FEATURE_NAMES`).
+PAPER_FEATURES = FEATURE_NAMES[:11]
 #: Speed mode with every SUMO safety check off (bit 5 set: disregard right of way in junctions).
 SPEED_MODE_UNCHECKED = 32
 #: Speed mode of ceiling control: bits 0-4 on (safe speed, max accel, max decel, right of way,
@@ -91,6 +105,10 @@ SPEED_MODE_CEILING = 31
 CUT_TOL = 1e-6
 _SIGNAL_VALUE = {"G": 1.0, "g": 1.0, "y": 0.5, "Y": 0.5, "r": 0.0, "R": 0.0, "s": 0.0,
                  "u": 0.5, "o": 1.0, "O": 1.0}
+#: Direction of a connection (sumolib's letters) as the ``turn`` feature.
+_TURN_VALUE = {"s": 0.0, "l": -1.0, "L": -1.0, "t": -1.0, "T": -1.0, "r": 1.0, "R": 1.0}
+#: Static link states of unsignalised junctions that give way (SUMO's net format).
+_MINOR_STATES = frozenset("m=swZ")
 
 
 @dataclass(frozen=True)
@@ -323,6 +341,8 @@ class TrafficSim:
         self._combo: dict[tuple[int, int], int] = {}
         chains: list[list[int]] = [[]]
         sig_off: list[int] = [-1]
+        turn: list[float] = [0.0]
+        minor: list[bool] = [False]
         for ln in all_lanes:
             k = self._lane_key[ln.getID()]
             for con in ln.getOutgoing():
@@ -341,11 +361,17 @@ class TrafficSim:
                 chains.append(chain)
                 tl = con.getTLSID()
                 sig_off.append(tls_off[tl] + con.getTLLinkIndex() if tl and k < self._n_normal else -1)
+                turn.append(_TURN_VALUE.get(con.getDirection(), 0.0))
+                minor.append(not tl and k < self._n_normal and con.getState() in _MINOR_STATES)
         width = max(len(c) for c in chains) if chains else 1
         self._chain = np.full((len(chains), max(width, 1)), -1, dtype=np.int64)
         for i, c in enumerate(chains):
             self._chain[i, :len(c)] = c
         self._sig_off = np.array(sig_off, dtype=np.int64)
+        self._combo_turn = np.array(turn, dtype=np.float64)
+        self._combo_minor = np.array(minor, dtype=bool)
+        # The next lane a combo leads onto (first of its chain; -1 for "none").
+        self._combo_next = self._chain[:, 0].copy()
         self.v_max = _max_speed(self.route_file or self.scenario.route_file)
         # The safety layer takes minGap from the flow (the scenario's own vehicle types), never
         # from an expert's route file, whose minGap is a parameter of the expert.
@@ -504,6 +530,7 @@ class TrafficSim:
         self._last_lane[i] = -1
         self._last_normal[i] = 0
         self._combo_of[i] = 0
+        self._turn_combo[i] = 0
         self._app_off[i] = -1
         self._depart[i] = now - self.step_length
         self._commanded[i] = -1.0
@@ -555,6 +582,7 @@ class TrafficSim:
         self._last_lane = np.full(n, -1, dtype=np.int64)
         self._last_normal = np.zeros(n, dtype=np.int64)
         self._combo_of = np.zeros(n, dtype=np.int64)
+        self._turn_combo = np.zeros(n, dtype=np.int64)
         self._app_off = np.full(n, -1, dtype=np.int64)
         self._app_edge = np.full(n, -1, dtype=np.int64)
         self._depart = np.zeros(n)
@@ -569,6 +597,7 @@ class TrafficSim:
         self._route += [[] for _ in range(extra)]
         for name, fill in (("_route_ptr", 0), ("_length", 0.0), ("_vmax", 0.0), ("_odo", 0.0),
                            ("_last_lane", -1), ("_last_normal", 0), ("_combo_of", 0),
+                           ("_turn_combo", 0),
                            ("_app_off", -1), ("_app_edge", -1), ("_depart", 0.0), ("_slot", -1),
                            ("_commanded", -1.0)):
             arr = getattr(self, name)
@@ -592,6 +621,8 @@ class TrafficSim:
             self._route_ptr[i] = p
         nxt = route[p + 1] if p + 1 < len(route) else None
         self._combo_of[i] = self._combo.get((k, nxt), 0) if nxt is not None else 0
+        # Inside the junction the turn feature keeps the movement the vehicle is making.
+        self._turn_combo[i] = self._combo_of[i]
 
     def _signal_ahead(self, current: list[str], now: float) -> list[str]:
         """Each signal's state during the next step: its next phase's if it switches now.
@@ -688,6 +719,11 @@ class TrafficSim:
         has_sig = off >= 0
         ch = np.where(has_sig, ahead[np.maximum(off, 0)], ord("G"))
         signal = _SIGNAL_LUT[ch]
+        gives_way = np.where(has_sig, ch == ord("g"), self._combo_minor[combo]) & ~in_junction
+        nxt_lane = self._combo_next[combo]
+        next_limit = np.where(nxt_lane >= 0, self._lane_speed[np.maximum(nxt_lane, 0)],
+                              self._lane_speed[lk])
+        turn = self._combo_turn[self._turn_combo[vidx]]
         lane_len = self._lane_len[lk]
         sig_dist = np.where(has_sig, np.minimum(lane_len - pos, FAR), FAR)
         # Red-light violation: a vehicle that approached a signal link at the last step is
@@ -761,6 +797,9 @@ class TrafficSim:
             feats[:, 8] = np.minimum(gap, FAR)
             feats[:, 9] = is_leader
             feats[:, 10] = in_junction
+            feats[:, 11] = next_limit
+            feats[:, 12] = turn
+            feats[:, 13] = gives_way
         self._ids = list(ids)
         self._vidx = vidx
         self._obs = obs
@@ -837,4 +876,4 @@ def feature_index(name: str, n_lanes: int) -> int:
 
 
 __all__ = ["TrafficSim", "StepBatch", "TrajectoryLog", "RunStats", "FEATURE_NAMES", "FAR",
-           "N_FEATURES", "CONTROLS", "feature_index", "safety_type_params"]
+           "N_FEATURES", "PAPER_FEATURES", "CONTROLS", "feature_index", "safety_type_params"]

@@ -315,11 +315,12 @@ def _observation_space(sim: TrafficSim, route_file: Path) -> spaces.Box:
     inf = np.inf
     # Per feature, in FEATURE_NAMES order. Gap: the follower's front is at or behind the
     # leader's front (the engine sorts by position), so it is >= -(leader length).
-    low = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -_max_vehicle_length(route_file), 0.0, 0.0]
+    low = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -_max_vehicle_length(route_file), 0.0, 0.0,
+           0.0, -1.0, 0.0]
     # Own speed: actions are clipped to the vehicle's max speed and SUMO's model never exceeds
     # it. Leader speed can be a lane's speed limit and leader position a lane position, both
     # set by the net, hence inf.
-    high = [inf, inf, 1.0, sim.action_high, inf, FAR, inf, inf, FAR, 1.0, 1.0]
+    high = [inf, inf, 1.0, sim.action_high, inf, FAR, inf, inf, FAR, 1.0, 1.0, inf, 1.0, 1.0]
     assert len(low) == len(high) == N_FEATURES
     lo = np.concatenate([np.zeros(m), low]).astype(np.float32)
     hi = np.concatenate([np.ones(m), high]).astype(np.float32)
