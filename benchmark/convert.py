@@ -21,6 +21,7 @@ with fixed precision, and SUMO's generated-on header comments are stripped.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import re
@@ -370,7 +371,7 @@ def _phase_states(i: CfIntersection, links: list[_Link], resp: list[str] | None)
         green = set(avail)
         st = ["G" if by_pair.get((ln.from_edge, ln.to_edge)) in green else "r" for ln in links]
         if resp is not None:
-            for a, ln in enumerate(links):
+            for a in range(len(links)):
                 if st[a] != "G" or a >= len(resp):
                     continue
                 r = resp[a]
@@ -410,7 +411,7 @@ def write_tls(
                                               "offset": "0"})
         n = len(states)
         m = mapping.setdefault(i.id, [])
-        for k, ((dur, _), st) in enumerate(zip(i.phases, states)):
+        for k, ((dur, _), st) in enumerate(zip(i.phases, states, strict=True)):
             nxt = states[(k + 1) % n]
             losing = [a for a, s in enumerate(st) if s in "Gg" and nxt[a] == "r"]
             y = min(YELLOW_TIME, dur - 1.0) if losing and dur > 1.0 else 0.0
@@ -434,7 +435,7 @@ def _expand_route(route: tuple[str, ...], net: Any, where: str) -> tuple[list[st
     """Join non-adjacent consecutive roads with a shortest path in the SUMO net."""
     full = [route[0]]
     repaired = False
-    for a, b in zip(route, route[1:]):
+    for a, b in itertools.pairwise(route):
         ea, eb = net.getEdge(a), net.getEdge(b)
         if eb in ea.getOutgoing():
             full.append(b)

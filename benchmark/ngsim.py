@@ -699,13 +699,13 @@ def read_ngsim(
     ends = np.append(starts[1:], len(veh))
     seg_veh = veh[starts]
     ids, per_id = np.unique(seg_veh, return_counts=True)
-    n_segments = dict(zip(ids.tolist(), per_id.tolist()))
+    n_segments = dict(zip(ids.tolist(), per_id.tolist(), strict=True))
     split_ids = sorted(v for v, n in n_segments.items() if n > 1)
 
     tracks = []
     rows_in_dropped = 0
     k_of: Counter[int] = Counter()
-    for s, e in zip(starts.tolist(), ends.tolist()):
+    for s, e in zip(starts.tolist(), ends.tolist(), strict=True):
         vid = int(veh[s])
         k = k_of[vid]
         k_of[vid] += 1

@@ -90,7 +90,7 @@ def flow(cols: int = 1, n: int = 80, period: float = 240.0) -> list[dict[str, An
     routes: list[list[str]] = []
     last = cols
     # through the corridor west->east and east->west; crossing and turning at column 1
-    routes.append([f"road_0_1_0"] + [f"road_{c}_1_0" for c in range(1, last + 1)])
+    routes.append(["road_0_1_0"] + [f"road_{c}_1_0" for c in range(1, last + 1)])
     routes.append([f"road_{last + 1}_1_2"] + [f"road_{c}_1_2" for c in range(last, 0, -1)])
     routes.append(["road_1_0_1", "road_1_1_1"])
     routes.append(["road_1_2_3", "road_1_1_3"])

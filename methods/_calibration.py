@@ -291,7 +291,7 @@ class ParamSpace:
                 f"expected a vector of {len(self)} values ({', '.join(self.names)}), "
                 f"got {len(vec)}"
             ])
-        return self.validate(dict(zip(self.names, vec)))
+        return self.validate(dict(zip(self.names, vec, strict=True)))
 
     def key(self, values: Mapping[str, float]) -> tuple[float, ...]:
         """Return the cache key of a full, validated parameter dict."""
@@ -334,7 +334,7 @@ class ParamSpace:
         return tuple(s.index_of(values[s.name]) for s in self._specs)
 
     def _from_index(self, index: Sequence[int]) -> dict[str, float]:
-        return {s.name: s.value_at(k) for s, k in zip(self._specs, index)}
+        return {s.name: s.value_at(k) for s, k in zip(self._specs, index, strict=True)}
 
     def _moves(self, index: tuple[int, ...]) -> list[tuple[int, int, tuple[int, ...]]]:
         """Return ``(coordinate, direction, neighbour_index)`` for every in-box move."""
@@ -531,7 +531,7 @@ class _Evaluator:
         keys = [self.space.key(p) for p in points]
         todo: list[tuple[tuple[float, ...], dict[str, float]]] = []
         planned: set[tuple[float, ...]] = set()
-        for key, p in zip(keys, points):
+        for key, p in zip(keys, points, strict=True):
             if key in self.cache or key in planned:
                 self.cache_hits += 1
             elif len(todo) < self.remaining:
@@ -545,7 +545,7 @@ class _Evaluator:
                 raise ValueError(
                     f"objective returned {len(losses)} losses for a batch of {len(chunk)}"
                 )
-            for (key, p), loss in zip(chunk, losses):
+            for (key, p), loss in zip(chunk, losses, strict=True):
                 self._record(key, p, loss)
         return [self.cache.get(k) for k in keys]
 
@@ -764,7 +764,7 @@ def tabu_search(
         best_move: tuple[int, int, tuple[int, ...]] | None = None
         best_val = math.inf
         aspired = False
-        for (i, d, idx), val in zip(moves, values):
+        for (i, d, idx), val in zip(moves, values, strict=True):
             if val is None:
                 continue
             is_tabu = tabu_moves.get((i, d), 0) >= it or tabu_points.get(idx, 0) >= it

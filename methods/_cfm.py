@@ -132,9 +132,9 @@ class TrialRunner:
         if self._pool is None:
             outs = [simulate(*a) for a in args]
         else:
-            outs = list(self._pool.map(simulate, *zip(*args)))
+            outs = list(self._pool.map(simulate, *zip(*args, strict=True)))
         losses = []
-        for p, (traj, steps) in zip(batch, outs):
+        for p, (traj, steps) in zip(batch, outs, strict=True):
             ctx.charge(steps)
             r = ctx.trajectory_rmse(traj)
             self.n += 1

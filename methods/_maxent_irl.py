@@ -515,7 +515,7 @@ def _soft_vi(
     V[term] = 0.0
     P2 = P.reshape(S * A, S)  # one 2-D matmul per sweep is faster than a batched one
     done, converged = 0, False
-    for done in range(1, n_iter + 1):
+    for done in range(1, n_iter + 1):  # noqa: B007 (the sweep count is read after the loop)
         # Q is built from the previous V, so after k sweeps (Q, V) are the soft values of a
         # k-decision problem: the finite-horizon reading with gamma = 1 relies on this.
         Q = r + gamma * (P2 @ V).reshape(S, A)

@@ -13,8 +13,15 @@ from dataclasses import dataclass
 
 from benchmark.plugins import FitContext, Method, SumoModel
 from methods._calibration import tabu_search
-from methods._cfm import (TrialRunner, coarse_space, krauss_space, merge_results, n_trials,
-                          save_result, vtype_params)
+from methods._cfm import (
+    TrialRunner,
+    coarse_space,
+    krauss_space,
+    merge_results,
+    n_trials,
+    save_result,
+    vtype_params,
+)
 from methods.cfm_rs import OSORIO_2019
 
 
