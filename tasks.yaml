@@ -54,7 +54,8 @@ defaults:
   dynamics: {accel: 2.0, decel: 4.0}
   metrics:
     primary: [rmse_position, rmse_speed]
-    secondary: [collisions, red_light_violations, unfinished_vehicles, mean_travel_time]
+    secondary: [collisions, red_light_violations, unfinished_vehicles, mean_travel_time,
+                safety_cut_share, onestep_mae]
   profiles:
     smoke: {horizon: 60,   seeds: 1, sim_steps: 300,    wall_time: 60}
     ci:    {horizon: 300,  seeds: 2, sim_steps: 3000,   wall_time: 45}
