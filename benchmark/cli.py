@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import textwrap
 import time
@@ -186,6 +187,17 @@ def _seconds(value: str, option: str) -> float:
     return x
 
 
+def _factor(value: str, option: str) -> float:
+    """A finite factor > 0 given as text."""
+    try:
+        x = float(value)
+    except ValueError:
+        x = float("nan")
+    if not 0 < x < float("inf"):
+        raise UsageError(f"{option} must be a factor > 0, got {value!r}")
+    return x
+
+
 def _manifest_hint(pr: Any, man: dict[str, Any]) -> str:
     """Where a failed run's details are, if its record reached the disk."""
     if man.get("stored") is False:
@@ -202,6 +214,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         workers = _count(args.workers, "--workers") or 1
         max_reps = _count(args.reps, "--reps")
         grace = _seconds(args.kill_grace, "--kill-grace")
+        scale = _factor(args.wall_time_scale, "--wall-time-scale")
     except UsageError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -215,7 +228,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     results = Path(args.results or DEFAULT_RESULTS)
     runs, skipped = plan(reg, plugins, profile=args.profile, tasks=args.tasks,
                          methods=args.methods, results=results, n_workers=workers,
-                         extra_plugins=args.plugin, max_reps=max_reps)
+                         extra_plugins=args.plugin, max_reps=max_reps, wall_time_scale=scale)
     if args.dry_run:
         for pr in runs:
             print(f"{pr.state:7s} {pr.spec.run_id}   seeds={pr.spec.seeds}")
@@ -405,6 +418,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--kill-grace", default="30", metavar="SECONDS",
                    help="kill a run still going this long after its wall-time budget, e.g. stuck "
                         "in native code, and record it as timeout (default: 30)")
+    s.add_argument("--wall-time-scale", default=os.environ.get("LEARNSIM_WALL_TIME_SCALE", "1"),
+                   metavar="FACTOR",
+                   help="multiply every run's wall_time cap, e.g. 3 on a slower or busy machine "
+                        "(the caps are budgets for an idle 2-core machine; results do not "
+                        "depend on it; default: $LEARNSIM_WALL_TIME_SCALE or 1)")
     s.add_argument("--no-wait", action="store_true",
                    help="skip runs another runner holds instead of waiting for them")
     s.add_argument("--results", default=None, help="results folder (default: results/)")

@@ -80,6 +80,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tasks", nargs="*", default=None, help="task globs (default: all)")
     ap.add_argument("--methods", nargs="*", default=None, help="methods (default: all listed)")
     ap.add_argument("--jobs", type=int, default=2, help="parallel runs (default 2)")
+    ap.add_argument("--wall-time-scale", default=None, metavar="FACTOR",
+                    help="multiply every run's wall_time cap (see `run --help`); CI uses 4 so "
+                         "that a busy machine makes runs slower, not failed")
     ap.add_argument("--reference", default=str(REFERENCE), help="reference CSV")
     ap.add_argument("--rtol", type=float, default=0.02, help="relative tolerance (default 0.02)")
     ap.add_argument("--atol", type=float, default=1e-6, help="absolute tolerance (default 1e-6)")
@@ -94,6 +97,8 @@ def main(argv: list[str] | None = None) -> int:
         run_args += ["--tasks", *args.tasks]
     if args.methods:
         run_args += ["--methods", *args.methods]
+    if args.wall_time_scale is not None:
+        run_args += ["--wall-time-scale", str(args.wall_time_scale)]
     cli(run_args)
     from benchmark.results import collect
     from benchmark.tasks import load_tasks

@@ -179,7 +179,8 @@ def read_manifest(run_dir: Path) -> dict[str, Any] | None:
 def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[str] | None,
          methods: list[str] | None, results: Path, n_workers: int = 1,
          extra_plugins: list[str] | None = None,
-         max_reps: int | None = None) -> tuple[list[PlannedRun], list[SkippedCell]]:
+         max_reps: int | None = None,
+         wall_time_scale: float = 1.0) -> tuple[list[PlannedRun], list[SkippedCell]]:
     """Expand the grid and mark what is cached.
 
     Args:
@@ -194,6 +195,10 @@ def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[st
         max_reps: Plan only repetitions ``0 .. max_reps - 1`` of each task (None: all the
             profile's seeds). Seeds do not depend on it, so a later full plan reuses these
             runs and adds the rest.
+        wall_time_scale: Multiplies every run's ``wall_time`` cap. The caps are budgets for
+            an idle reference machine (2 cores); on a slower or busier one (CI beside other
+            jobs) a larger factor keeps "timeout" meaning "hung", not "slower". Results do
+            not depend on it (runs are deterministic), so it is in no configuration hash.
     """
     from benchmark.plugins import get_plugin
 
@@ -230,7 +235,7 @@ def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[st
                        + "".join(f" --plugin '{p}'" for p in (extra_plugins or [])))
                 spec = RunSpec(task.id, profile, cls.name, info.source, info.file_hash, rep,
                                seeds, params, h, str(rdir), str(registry.path),
-                               float(prof.wall_time), n_workers, cmd)
+                               float(prof.wall_time) * float(wall_time_scale), n_workers, cmd)
                 man = read_manifest(rdir)
                 if man is None:
                     state = "todo"
@@ -548,6 +553,8 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         "platform": platform.platform(), "command": spec.command, "eval_version": EVAL_VERSION,
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t_start)),
         "code_hash": _code_hash(), "worker_pid": os.getpid(),
+        # The cap this run had (the profile's wall_time times --wall-time-scale).
+        "wall_time_cap": spec.wall_time,
         "status": "running",
     }
     rows: list[dict[str, Any]] = []

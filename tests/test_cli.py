@@ -309,3 +309,11 @@ def test_collect_writes_metric_tables(stored: Path, tmp_path: Path) -> None:
     proc = cli("collect", "--results", str(tmp_path / "nothing"), "--out", str(empty))
     assert proc.returncode == 0, proc.stderr
     assert len(pd.read_parquet(empty / "metrics.parquet")) == 0
+
+
+@pytest.mark.parametrize("bad", ["0", "-2", "abc"])
+def test_wall_time_scale_must_be_a_positive_factor(bad: str, tmp_path: Path) -> None:
+    proc = cli("run", "--tasks", "tiny/*", "--wall-time-scale", bad, "--dry-run",
+               "--results", str(tmp_path / "r"))
+    assert proc.returncode == 2
+    assert "--wall-time-scale must be" in proc.stderr and "Traceback" not in proc.stderr

@@ -574,3 +574,17 @@ def test_sweep_starts_runs_seed_by_seed(tmp_path: Path) -> None:
     assert reps == sorted(reps)
     plan_order = [(r.spec.task_id, r.spec.method) for r in runs if r.spec.rep == 0]
     assert [(t, m) for t, m, rep in rec.order if rep == 0] == plan_order
+
+
+def test_wall_time_scale_multiplies_the_caps_and_nothing_else(tmp_path: Path) -> None:
+    """--wall-time-scale (CI on a busy machine) widens the caps; run ids, seeds and config
+    hashes stay those of an unscaled plan, so scaled and unscaled runs share the cache."""
+    reg, plugins = load_tasks(), discover()
+    base, _ = plan(reg, plugins, profile="ci", tasks=TINY, methods=REFERENCE, results=tmp_path)
+    wide, _ = plan(reg, plugins, profile="ci", tasks=TINY, methods=REFERENCE, results=tmp_path,
+                   wall_time_scale=4.0)
+    assert [r.spec.run_id for r in base] == [r.spec.run_id for r in wide]
+    for a, b in zip(base, wide, strict=True):
+        assert b.spec.wall_time == 4.0 * a.spec.wall_time == 4.0 * reg.get(
+            a.spec.task_id).profile("ci").wall_time
+        assert (a.spec.config_hash, a.spec.seeds) == (b.spec.config_hash, b.spec.seeds)
