@@ -112,7 +112,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from benchmark.env.core import FEATURE_NAMES, feature_index
+from benchmark.env.core import FEATURE_NAMES, PAPER_FEATURES, feature_index
 from benchmark.plugins import FitContext, Method
 from methods._maxent_irl import (
     ActionBinner,
@@ -225,7 +225,8 @@ class DeepIRL(Method):
         cluster_subsample: int = 2000
         """Distinct observations given to spectral clustering (its cost is super-linear)."""
         features: str = "all"
-        """Comma-separated clustering features from FEATURE_NAMES, or "all" (the 11)."""
+        """Comma-separated clustering features from FEATURE_NAMES, or "all" (the paper's 11,
+        ``PAPER_FEATURES``: the paper's DeepIRL row clusters the paper's observation)."""
         log_distances: bool = True
         """Cluster gap, signal distance and leader position on a log1p scale."""
         action: str = "speed"
@@ -281,7 +282,7 @@ class DeepIRL(Method):
         m = len(d.meta["lane_ids"])
         self._v_max = float(d.meta.get("v_max", 11.11))
         self._speed_col = feature_index("speed", m)
-        names = FEATURE_NAMES if p.features == "all" else tuple(
+        names = PAPER_FEATURES if p.features == "all" else tuple(
             s.strip() for s in p.features.split(",") if s.strip())
         self._features = StateFeatures(tuple(names), m, p.log_distances)
 

@@ -24,7 +24,7 @@ import pytest
 import torch
 
 from benchmark.demos import Demonstrations
-from benchmark.env.core import FAR, FEATURE_NAMES, feature_index
+from benchmark.env.core import FAR, FEATURE_NAMES, PAPER_FEATURES, feature_index
 from benchmark.plugins import FitContext, discover
 from methods.deepirl import DeepIRL, StateFeatures, _best_horizon
 
@@ -218,7 +218,7 @@ def test_save_writes_reward_net_clusterer_and_summary(tmp_path: Path) -> None:
     assert summary["n_clusters"] == method.clusterer.n_clusters_
     assert len(summary["cluster_reward"]) == summary["n_clusters"]
     assert "lane_length" in summary["centroids_physical"]
-    assert summary["features"] == list(FEATURE_NAMES)
+    assert summary["features"] == list(PAPER_FEATURES)  # "all": the paper's 11
 
 
 def test_same_seed_same_model_other_seed_other_clustering(tmp_path: Path) -> None:
