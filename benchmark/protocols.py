@@ -193,6 +193,18 @@ def _action_space(action: str, obs_dim: int, dynamics: Any, step_length: float, 
     return window.low, window.high, window
 
 
+def lookahead_prior(obs_dim: int, dynamics: Any, step_length: float, v_max: float
+                    ) -> Callable[[np.ndarray], np.ndarray]:
+    """The reward-optimal expert's prior as a policy: each vehicle's feasible next-step speed
+    whose predicted next state the hand-crafted reward scores best (:class:`ResidualWindow`).
+
+    It reads only the observation and is what the expert of every reward task is, in effect
+    (PS-TRPO keeps its start: NOTES.md), so it is the reward protocols' oracle row (IDM-obs).
+    """
+    window = _action_space("residual", obs_dim, dynamics, step_length, v_max)[2]
+    return window.greedy
+
+
 def _expert_policy(obs_dim: int, v_max: float, action: str, dynamics: Any,
                    step_length: float) -> Any:
     """A fresh expert policy; with residual actions its mode starts at the greedy speed."""

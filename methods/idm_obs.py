@@ -7,17 +7,30 @@ yellow it can still stop for) as a stopped obstacle at the stop line. Where it m
 expert, the observation misses something (see its one-step error by state class, logged in
 the run's diagnostics and scored by the harness for every speed policy).
 
-Only the trajectory protocol: for the reward protocols the expert is not an IDM driver.
+On the reward protocols the expert is not an IDM driver but a policy trained on the
+hand-crafted reward, which in effect keeps its start, a one-step lookahead maximiser of the
+reward (``benchmark.protocols.lookahead_prior``): there this row drives by that prior, the
+same oracle role. In dynamics transfer it is applied directly ("IDM-obs (D)") with the prior
+of the training dynamics, as a policy that cannot retrain.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from benchmark.oracles import IdmParams, idm_on_observation, one_step_error
 from benchmark.plugins import FitContext, Method
+
+
+class _PriorPolicy:
+    def __init__(self, prior: Any) -> None:
+        self.prior = prior
+
+    def act(self, obs: np.ndarray, ids: list[str]) -> np.ndarray:
+        return np.asarray(self.prior(obs), dtype=np.float64)
 
 
 class _IdmObsPolicy:
@@ -33,11 +46,12 @@ class _IdmObsPolicy:
 
 class IdmObs(Method):
     name = "IDM-obs"
-    description = ("The expert's IDM law computed from the observation features: the best a "
-                   "learner of this observation can do (an oracle, not a method).")
+    description = ("The expert's own law computed from the observation features (IDM; on the "
+                   "reward protocols the expert's lookahead prior): the best a learner of this "
+                   "observation can do (an oracle, not a method).")
     cite = ""
     reference = True
-    protocols = ("trajectory",)
+    protocols = ("trajectory", "reward-recovery", "dynamics-transfer")
     notes = "No learning and no simulation: uses none of the sim_steps budget."
 
     @dataclass
@@ -58,6 +72,12 @@ class IdmObs(Method):
         self._n_lanes = len(d.meta["lane_ids"])
         self._v_max = float(d.meta.get("v_max", 11.11))
         self._step = float(ctx.task.step_length)
+        self._prior = None
+        if ctx.task.expert == "reward-optimal":
+            from benchmark.protocols import lookahead_prior
+
+            self._prior = lookahead_prior(d.obs.shape[1], ctx.task.dynamics, self._step,
+                                          self._v_max)
         p = self.params
         self._idm = IdmParams(accel=p.accel, decel=p.decel, tau=p.tau, min_gap=p.min_gap,
                               delta=p.delta, emergency_decel=float(ctx.task.dynamics.decel))
@@ -68,5 +88,7 @@ class IdmObs(Method):
                  **one_step_error(pred, d.action, d.obs, self._n_lanes, valid)})
         ctx.progress(1.0)
 
-    def policy(self) -> _IdmObsPolicy:
+    def policy(self) -> _IdmObsPolicy | _PriorPolicy:
+        if self._prior is not None:
+            return _PriorPolicy(self._prior)
         return _IdmObsPolicy(self._n_lanes, self._v_max, self._step, self._idm)
