@@ -583,3 +583,30 @@ def test_turn_next_limit_and_yield_features(tiny_scenario: Scenario) -> None:
     left = approach & (route == 4)
     assert 0 < f[left, col["yield"]].sum() < left.sum()  # gives way on 'g', not on 'G' or red
     assert np.all(f[~approach & (f[:, col["exiting"]] > 0.5), col["yield"]] == 0.0)
+
+
+@pytest.mark.sumo
+def test_leader_look_ahead_follows_the_route_past_the_next_edge() -> None:
+    """On LA's short segments the leader is often two or more edges ahead: a look-ahead of
+    one edge missed 37 % of the leaders SUMO itself sees within 150 m (measured at 200 s).
+    Following each vehicle's route (and every connection to the next edge), the observation
+    must see nearly all of them."""
+    ls = _sumo.libsumo()
+    with _sim(build("la"), seed=0, horizon=150.0, controlled=False) as sim:
+        ids, obs = sim.reset()
+        m = len(sim.lane_ids)
+        gap_c, head_c, junc_c = (feature_index(n, m) for n in ("gap", "is_leader", "exiting"))
+        checked = missed = 0
+        while not sim.done:
+            b = sim.step()
+            ids, obs = b.ids, b.obs
+            for j in np.flatnonzero((obs[:, head_c] == 1) & (obs[:, junc_c] == 0)).tolist():
+                leader = ls.vehicle.getLeader(ids[j], 150.0)
+                if not leader or not leader[0]:
+                    continue
+                if leader[1] + ls.vehicle.getMinGap(ids[j]) > 150.0:
+                    continue
+                checked += 1
+                missed += bool(obs[j, gap_c] >= FAR - 1e-6)
+    assert checked > 500
+    assert missed <= 0.05 * checked, (missed, checked)

@@ -340,6 +340,7 @@ class TrafficSim:
         # combo 0: no next link known (route end); then one per (lane, to-edge) connection.
         self._combo: dict[tuple[int, int], int] = {}
         chains: list[list[int]] = [[]]
+        alt: dict[int, list[int]] = {}  # combo -> its second connection's chain, if any
         sig_off: list[int] = [-1]
         turn: list[float] = [0.0]
         minor: list[bool] = [False]
@@ -348,8 +349,6 @@ class TrafficSim:
             for con in ln.getOutgoing():
                 to_lane = con.getToLane()
                 to_edge = -1 if k >= self._n_normal else self._edge_key[to_lane.getEdge().getID()]
-                if (k, to_edge) in self._combo:
-                    continue
                 chain = []
                 via = con.getViaLaneID()
                 while via:
@@ -357,6 +356,9 @@ class TrafficSim:
                     nxt = net.getLane(via).getOutgoing()
                     via = nxt[0].getViaLaneID() if nxt else ""
                 chain.append(self._lane_key[to_lane.getID()])
+                if (k, to_edge) in self._combo:
+                    alt.setdefault(self._combo[(k, to_edge)], chain)
+                    continue
                 self._combo[(k, to_edge)] = len(chains)
                 chains.append(chain)
                 tl = con.getTLSID()
@@ -368,6 +370,12 @@ class TrafficSim:
         for i, c in enumerate(chains):
             self._chain[i, :len(c)] = c
         self._sig_off = np.array(sig_off, dtype=np.int64)
+        # Last lane of each chain (on the next edge): where a look-ahead continues.
+        self._chain_end = np.array([c[-1] if c else -1 for c in chains], dtype=np.int64)
+        wide = max([len(c) for c in alt.values()], default=0)
+        self._chain_alt = np.full((len(chains) if alt else 0, max(wide, 1)), -1, dtype=np.int64)
+        for i, c in alt.items():
+            self._chain_alt[i, :len(c)] = c
         self._combo_turn = np.array(turn, dtype=np.float64)
         self._combo_minor = np.array(minor, dtype=bool)
         # The next lane a combo leads onto (first of its chain; -1 for "none").
@@ -624,6 +632,45 @@ class TrafficSim:
         # Inside the junction the turn feature keeps the movement the vehicle is making.
         self._turn_combo[i] = self._combo_of[i]
 
+    def _look_further(self, heads: np.ndarray, found: np.ndarray, dist: np.ndarray,
+                      vidx: np.ndarray, combo: np.ndarray, rear: np.ndarray, pos: np.ndarray,
+                      lengths: np.ndarray, spd: np.ndarray, gap: np.ndarray,
+                      lead_spd: np.ndarray, lead_pos: np.ndarray) -> None:
+        """Continue the leader look-ahead past the next edge, along each vehicle's route.
+
+        A combo's chain ends on the next edge; on a net of short edges (LA's segments are
+        50-100 m) the leader is often further on while still within ``FAR``: a look-ahead
+        of one edge missed 37 % of the leaders SUMO itself sees within 150 m on LA (hz3 3 %,
+        gd 6 %). Only heads with nothing found yet are walked, in Python: they are few.
+        """
+        todo = np.flatnonzero(~found & (dist < FAR) & (gap[heads] >= FAR))
+        for t in todo.tolist():
+            h = int(heads[t])
+            i = int(vidx[h])
+            route = self._route[i]
+            lane = int(self._chain_end[combo[h]])
+            q = int(self._route_ptr[i]) + 1  # the chain ends on the route's next edge
+            d = float(dist[t])
+            while lane >= 0 and d < FAR and q + 1 < len(route):
+                c2 = self._combo.get((lane, route[q + 1]))
+                if c2 is None:
+                    break
+                for lane_c in self._chain[c2].tolist():
+                    if lane_c < 0:
+                        break
+                    j = int(rear[lane_c])
+                    if j >= 0:
+                        g = d + pos[j] - lengths[j]
+                        if g < FAR:
+                            gap[h], lead_spd[h], lead_pos[h] = g, spd[j], pos[j]
+                        d = FAR  # found (or beyond reach): stop walking
+                        break
+                    d += float(self._lane_len[lane_c])
+                    if d >= FAR:
+                        break
+                lane = int(self._chain_end[c2])
+                q += 1
+
     def _signal_ahead(self, current: list[str], now: float) -> list[str]:
         """Each signal's state during the next step: its next phase's if it switches now.
 
@@ -762,24 +809,37 @@ class TrafficSim:
             rear = np.full(len(self._lane_len), -1, dtype=np.int64)
             rear[lk_s[first]] = order[first]
             heads = np.flatnonzero(is_leader)
-            chain = self._chain[combo[heads]]
-            dist = self._lane_len[lk[heads]] - pos[heads]
-            found = np.zeros(len(heads), dtype=bool)
-            for c in range(chain.shape[1]):
-                lane_c = chain[:, c]
-                valid = (lane_c >= 0) & ~found & (dist < FAR)
-                j = np.where(valid, rear[np.maximum(lane_c, 0)], -1)
-                hit = valid & (j >= 0)
-                if hit.any():
-                    h = heads[hit]
-                    jj = j[hit]
-                    g = dist[hit] + pos[jj] - lengths[jj]
-                    ok = g < FAR
-                    lead_spd[h[ok]] = spd[jj[ok]]
-                    lead_pos[h[ok]] = pos[jj[ok]]
-                    gap[h[ok]] = g[ok]
-                    found |= hit
-                dist = dist + np.where(valid & ~hit, self._lane_len[np.maximum(lane_c, 0)], 0.0)
+            # Along each of the combo's chains (a lane may reach the next edge by more than
+            # one connection, e.g. onto two of its lanes: 16 of 152 on LA), the nearest
+            # vehicle wins, as CityFlow checks every lane link from the same lane.
+            primary: tuple[np.ndarray, np.ndarray] | None = None
+            for chains in (self._chain, self._chain_alt):
+                if chains.shape[0] == 0 or not (chains[combo[heads], 0] >= 0).any():
+                    continue
+                chain = chains[combo[heads]]
+                dist = self._lane_len[lk[heads]] - pos[heads]
+                found = np.zeros(len(heads), dtype=bool)
+                for c in range(chain.shape[1]):
+                    lane_c = chain[:, c]
+                    valid = (lane_c >= 0) & ~found & (dist < FAR)
+                    j = np.where(valid, rear[np.maximum(lane_c, 0)], -1)
+                    hit = valid & (j >= 0)
+                    if hit.any():
+                        h = heads[hit]
+                        jj = j[hit]
+                        g = dist[hit] + pos[jj] - lengths[jj]
+                        ok = (g < FAR) & (g < gap[h])
+                        lead_spd[h[ok]] = spd[jj[ok]]
+                        lead_pos[h[ok]] = pos[jj[ok]]
+                        gap[h[ok]] = g[ok]
+                        found |= hit
+                    dist = dist + np.where(valid & ~hit, self._lane_len[np.maximum(lane_c, 0)],
+                                           0.0)
+                if primary is None:
+                    primary = (found, dist)
+            if primary is not None:
+                self._look_further(heads, primary[0], primary[1], vidx, combo, rear, pos,
+                                   lengths, spd, gap, lead_spd, lead_pos)
 
         m = len(self.lane_ids)
         obs = np.zeros((n, m + N_FEATURES), dtype=np.float32)
