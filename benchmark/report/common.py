@@ -14,6 +14,7 @@ from typing import Any
 
 import pandas as pd
 
+from benchmark.control import CONTROLS, DEFAULT_CONTROL
 from benchmark.datasets import DATASETS
 
 #: Text of a cell without a value.
@@ -29,15 +30,10 @@ PROTOCOL_TITLES: dict[str, str] = {
     "dynamics-transfer": "Dynamics transfer",
 }
 
-#: Control semantics of a task, in the order their groups appear. ``ceiling`` is the paper's:
-#: a policy's speed is a ceiling that SUMO's safety layer may lower (as CityFlow's did);
-#: ``direct`` applies it as is with SUMO's safety checks off (collisions and red lights are
-#: counted, not prevented), which goes beyond the paper.
-CONTROL_ORDER: tuple[str, ...] = ("ceiling", "direct")
-
-#: What a task without a ``control`` key is: the tasks made before the key existed (their
-#: stored metadata and the test fixtures) were all direct control.
-DEFAULT_CONTROL = "direct"
+#: Control semantics of a task, in the order their groups appear (:mod:`benchmark.control`:
+#: ``ceiling`` is the paper's, ``direct`` goes beyond it). A task without a ``control`` key
+#: is ``DEFAULT_CONTROL``: the tasks made before the key existed were all direct control.
+CONTROL_ORDER: tuple[str, ...] = CONTROLS
 
 #: Headings of the control groups of the HTML index.
 CONTROL_TITLES: dict[str, str] = {
