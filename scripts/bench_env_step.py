@@ -10,7 +10,12 @@ the runs drift apart slowly: collisions of the replay are printed). Since SUMO's
 slower with collisions, the time spent outside ``simulationStep`` (the environment's
 overhead) is given separately. Target (issue): controlled / uncontrolled <= 1.5.
 
+Both controls are measured by default, each against the same uncontrolled baseline of this
+run: ``direct`` (speed mode 32) and ``ceiling`` (the safety layer's type and speed mode 31,
+where SUMO also computes its safe speed for every vehicle).
+
     python scripts/bench_env_step.py [--dataset gd] [--horizon 1200] [--repeats 3]
+                                     [--control both|direct|ceiling]
 """
 
 from __future__ import annotations
@@ -55,10 +60,10 @@ def expert_actions(sc, route_file: Path, seed: int, horizon: float) -> np.ndarra
     return table
 
 
-def controlled(sc, route_file: Path, seed: int, horizon: float, table: np.ndarray
-               ) -> tuple[float, int, float, int]:
+def controlled(sc, route_file: Path, seed: int, horizon: float, table: np.ndarray,
+               control: str = "direct") -> tuple[float, int, float, int]:
     sim = TrafficSim(sc, seed=seed, horizon=horizon, controlled=True, route_file=route_file,
-                     record=True)
+                     record=True, control=control)
     sim.reset()
     t0 = time.perf_counter()
     while not sim.done:
@@ -75,19 +80,34 @@ def main() -> int:
     ap.add_argument("--horizon", type=float, default=1200.0, help="simulated seconds per run")
     ap.add_argument("--repeats", type=int, default=3, help="alternating repeats; the minimum counts")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--control", default="both", choices=["both", "direct", "ceiling"],
+                    help="which control's step to time against SUMO's own (default: both)")
     ap.add_argument("--json", default=".benchmarks/env_step.json", help="where to save the figures")
     args = ap.parse_args()
     sc = build(args.dataset)
     rf = expert_route_file(sc, get_expert("idm"))
     table = expert_actions(sc, rf, args.seed, args.horizon)
-    unc, con = [], []
+    controls = ["direct", "ceiling"] if args.control == "both" else [args.control]
+    unc: list[tuple[float, int]] = []
+    con: dict[str, list[tuple[float, int, float, int]]] = {c: [] for c in controls}
     for _ in range(args.repeats):
         unc.append(uncontrolled(sc, rf, args.seed, args.horizon))
-        con.append(controlled(sc, rf, args.seed, args.horizon, table))
-    u_t, u_vs = min(unc)
-    c_t, c_vs, c_sumo, c_coll = min(con)
+        for c in controls:
+            con[c].append(controlled(sc, rf, args.seed, args.horizon, table, c))
+    results = {c: report(args, min(unc), min(con[c]), c) for c in controls}
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps(results, indent=1) + "\n")
+    return 0
+
+
+def report(args: argparse.Namespace, unc: tuple[float, int],
+           con: tuple[float, int, float, int], control: str) -> dict:
+    """Print and return the figures of one control against the uncontrolled baseline."""
+    u_t, u_vs = unc
+    c_t, c_vs, c_sumo, c_coll = con
     steps = int(args.horizon)
     out = {
+        "control": control,
         "dataset": args.dataset, "horizon": args.horizon, "repeats": args.repeats,
         "uncontrolled_ms_per_step": 1e3 * u_t / steps,
         "controlled_ms_per_step": 1e3 * c_t / steps,
@@ -101,7 +121,7 @@ def main() -> int:
         "vehicle_steps": {"uncontrolled": u_vs, "controlled": c_vs},
         "sumo_version": _sumo.sumo_version(),
     }
-    print(f"{args.dataset}, {steps} steps, best of {args.repeats}:")
+    print(f"{args.dataset}, {steps} steps, best of {args.repeats}, control={control}:")
     print(f"  uncontrolled SUMO step : {out['uncontrolled_ms_per_step']:.3f} ms/step "
           f"({out['uncontrolled_us_per_vehicle_step']:.2f} us per vehicle-step, {u_vs} vehicle-steps)")
     print(f"  controlled env step    : {out['controlled_ms_per_step']:.3f} ms/step "
@@ -111,9 +131,7 @@ def main() -> int:
           f"{out['ratio_per_vehicle_step']:.2f} per vehicle-step (target <= 1.5)")
     print(f"  environment overhead alone (time outside simulationStep): "
           f"{out['overhead_ratio']:.2f} x the uncontrolled step; replay collisions: {c_coll}")
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
-    return 0
+    return out
 
 
 if __name__ == "__main__":
