@@ -162,7 +162,7 @@ def evaluate_trajectory(task: Any, horizon: float, policy: Any, seed: int,
                               n_vehicles=len(demos.meta["vehicle_ids"]))
     metrics.update(run_summary(sim.stats, n_scheduled=n_scheduled(base_route_file(task, scenario),
                                                                   horizon)))
-    if isinstance(policy, SpeedPolicy) and task.expert != "ngsim":
+    if task.expert != "ngsim":  # the NGSIM replay policy acts only inside its rollout
         metrics.update(one_step_metrics(policy, demos))
     return EvalResult(metrics, sim.stats.steps, sim.stats.vehicle_steps,
                       time.perf_counter() - t0, sim.command, traj)
@@ -176,11 +176,12 @@ def one_step_metrics(policy: Any, demos: Demonstrations) -> dict[str, float]:
     made up, are left out). It is the command, not what the safety layer made of it: under
     ceiling control a policy can score badly here and well in closed loop (Const-Vmax), which
     is the point of showing both. Run after the closed-loop evaluation, so a stateful policy's
-    evaluation is untouched; a policy that cannot act on the whole batch gets no row.
+    evaluation is untouched; a policy that cannot act on the whole batch, or is not a speed
+    policy (SUMO's own model drives a SumoModel), gets no row.
     """
     from benchmark.oracles import one_step_error
 
-    if demos.n_rows == 0:
+    if demos.n_rows == 0 or not isinstance(policy, SpeedPolicy):
         return {}
     ids = [demos.meta["vehicle_ids"][int(i)] for i in demos.vehicle]
     try:

@@ -119,5 +119,5 @@ def run_summary(stats: Any, *, n_scheduled: int) -> dict[str, float]:
         # Share of commanded vehicle-steps that SUMO drove slower than commanded: under
         # ceiling control, how often the safety layer overrode the policy.
         "safety_cut_share": (float(stats.safety_cut_steps / stats.commanded_steps)
-                             if getattr(stats, "commanded_steps", 0) else float("nan")),
+                             if stats.commanded_steps else float("nan")),
     }

@@ -19,7 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchmark.env.core import FAR, FEATURE_NAMES
+from benchmark.env.core import FAR
+from benchmark.env.core import feature_index as _col
 
 #: SUMO's default IDM integration step (vType parameter ``stepping``), seconds.
 IDM_STEPPING = 0.25
@@ -46,10 +47,6 @@ class IdmParams:
     min_gap: float = 2.5
     delta: float = 4.0
     emergency_decel: float = 4.0
-
-
-def _col(name: str, n_lanes: int) -> int:
-    return n_lanes + FEATURE_NAMES.index(name)
 
 
 def idm_on_observation(obs: np.ndarray, n_lanes: int, v_max: float, *, step_length: float = 1.0,

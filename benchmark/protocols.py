@@ -571,43 +571,29 @@ def run_reward_protocol(task: Any, prof: Any, method: Any, policy: Any, ctx: Any
         Row label -> metrics (one row for reward recovery; for dynamics transfer the retrained
         row and/or the direct "(D)" row).
     """
-    from benchmark.evaluate import one_step_metrics
-    from benchmark.plugins import SpeedPolicy
     from methods._learned import BetaSpeedPolicy
 
     name = type(method).name
     learned = getattr(method, "learned_reward", None)
     rows: dict[str, dict[str, float]] = {}
-    scored: list[tuple[dict[str, float], Any]] = []
-
-    def with_one_step(metrics: dict[str, float], pol: Any) -> dict[str, float]:
-        # Each row's one-step error against the task's demonstrations (the reward-optimal
-        # expert under the training dynamics), as for trajectory runs. Computed after every
-        # rollout and retraining of the run (below), so it cannot change them.
-        scored.append((metrics, pol))
-        return metrics
-
-    def finish() -> dict[str, dict[str, float]]:
-        for metrics, pol in scored:
-            if isinstance(pol, SpeedPolicy):
-                metrics.update(one_step_metrics(pol, ctx.demos))
-        return rows
+    # Row label -> the policy that drove it, for the one-step errors scored at the end.
+    drove: dict[str, Any] = {}
     if task.protocol == "reward-recovery":
-        m = with_one_step(evaluate_reward(task, prof.horizon, policy, eval_seed, task.dynamics,
-                                          scenario=scenario), policy)
+        m = evaluate_reward(task, prof.horizon, policy, eval_seed, task.dynamics, scenario=scenario)
         if learned is not None:
             m["reward_rank_correlation"] = reward_rank_correlation(learned, ctx.demos)
             np.savez_compressed(Path(ctx.workdir) / "reward_grid.npz",
                                 **reward_grid(learned, ctx.demos))
-        rows[name] = m
-        return finish()
+        rows[name], drove[name] = m, policy
+        return _with_one_step(rows, drove, ctx.demos)
     if task.protocol != "dynamics-transfer":
         raise ValueError(f"not a reward protocol: {task.protocol!r}")
     new = task.transfer_dynamics
     is_expert = getattr(method, "reference", False) and name == "Expert"
     if not is_expert:
-        rows[f"{name} (D)"] = with_one_step(evaluate_reward(task, prof.horizon, policy, eval_seed,
-                                                            new, scenario=scenario), policy)
+        rows[f"{name} (D)"] = evaluate_reward(task, prof.horizon, policy, eval_seed, new,
+                                              scenario=scenario)
+        drove[f"{name} (D)"] = policy
     init = getattr(policy, "policy", None)  # BetaSpeedPolicy -> BetaPolicy warm start
     if is_expert:
         # The expert's own recipe under the new dynamics (checkpoint selection included): the
@@ -616,14 +602,26 @@ def run_reward_protocol(task: Any, prof: Any, method: Any, policy: Any, ctx: Any
         retrained, _ = _train_expert(scenario, task, prof.horizon, _clone_policy(init, new, task),
                                      ctx.seed, dynamics=new, steps=ctx.budget, log=ctx.log,
                                      charge=ctx.charge)
-        expert_pol = BetaSpeedPolicy(retrained)
-        rows[name] = with_one_step(evaluate_reward(task, prof.horizon, expert_pol, eval_seed, new,
-                                                   scenario=scenario), expert_pol)
+        drove[name] = BetaSpeedPolicy(retrained)
+        rows[name] = evaluate_reward(task, prof.horizon, drove[name], eval_seed, new,
+                                     scenario=scenario)
     elif learned is not None:
         algo = train_reward_policy(scenario, task, prof.horizon, new, steps=ctx.budget,
                                    seed=ctx.seed, init_policy=init, learned_reward=learned,
                                    log=ctx.log, charge=ctx.charge)
-        retrained_pol = BetaSpeedPolicy(algo.policy)
-        rows[name] = with_one_step(evaluate_reward(task, prof.horizon, retrained_pol, eval_seed,
-                                                   new, scenario=scenario), retrained_pol)
-    return finish()
+        drove[name] = BetaSpeedPolicy(algo.policy)
+        rows[name] = evaluate_reward(task, prof.horizon, drove[name], eval_seed, new,
+                                     scenario=scenario)
+    return _with_one_step(rows, drove, ctx.demos)
+
+
+def _with_one_step(rows: dict[str, dict[str, float]], drove: dict[str, Any],
+                   demos: Any) -> dict[str, dict[str, float]]:
+    """Add each row's one-step error against the task's demonstrations (the reward-optimal
+    expert under the training dynamics), as for trajectory runs. Called once every rollout
+    and retraining of the run is done, so it cannot change them."""
+    from benchmark.evaluate import one_step_metrics
+
+    for label, pol in drove.items():
+        rows[label].update(one_step_metrics(pol, demos))
+    return rows

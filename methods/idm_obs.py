@@ -4,8 +4,8 @@ It is the best a learner of this observation can do when the expert is the homog
 driver: ``benchmark.oracles.idm_on_observation`` applies the ``idm`` expert's constants
 (a=2, b=2.5, T=1.2 s, s0=2.5 m, delta=4) to the 11 physical features, treating a red (or a
 yellow it can still stop for) as a stopped obstacle at the stop line. Where it misses the
-expert, the observation misses something (see its one-step error by state class, logged in
-the run's diagnostics and scored by the harness for every speed policy).
+expert, the observation misses something (see its one-step error by state class, which the
+harness scores for every speed policy).
 
 On the reward protocols the expert is not an IDM driver but a policy trained on the
 hand-crafted reward, which in effect keeps its start, a one-step lookahead maximiser of the
@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from benchmark.oracles import IdmParams, idm_on_observation, one_step_error
+from benchmark.oracles import IdmParams, idm_on_observation
 from benchmark.plugins import FitContext, Method
 
 
@@ -81,11 +81,8 @@ class IdmObs(Method):
         p = self.params
         self._idm = IdmParams(accel=p.accel, decel=p.decel, tau=p.tau, min_gap=p.min_gap,
                               delta=p.delta, emergency_decel=float(ctx.task.dynamics.decel))
-        pred = self.policy().act(d.obs, [])
-        # Terminal and truncated rows have made-up targets (no next step was observed).
-        valid = ~(np.asarray(d.terminal, bool) | np.asarray(d.truncated, bool))
-        ctx.log({"stage": "one-step error on the demonstrations",
-                 **one_step_error(pred, d.action, d.obs, self._n_lanes, valid)})
+        # Its one-step error on the demonstrations is scored by the harness, as for every
+        # speed policy (onestep_* metrics).
         ctx.progress(1.0)
 
     def policy(self) -> _IdmObsPolicy | _PriorPolicy:

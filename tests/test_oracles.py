@@ -100,3 +100,11 @@ def test_state_classes_and_one_step_error_have_known_answers() -> None:
     keep = np.array([True, True, True, True, False])
     assert one_step_error(pred, target, obs, M, keep)["onestep_mae"] == pytest.approx(1.5 / 4)
     assert np.isnan(one_step_error(pred, target, obs, M, keep)["onestep_mae_junction"])
+
+
+def test_every_state_class_has_a_registered_metric() -> None:
+    # metric_registry spells the classes out (it imports no numpy); they must be these.
+    from benchmark.metric_registry import METRICS
+
+    assert {n for n in METRICS if n.startswith("onestep_mae_")} == {
+        f"onestep_mae_{c}" for c in STATE_CLASSES}

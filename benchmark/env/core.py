@@ -382,8 +382,10 @@ class TrafficSim:
         self._combo_next = self._chain[:, 0].copy()
         self.v_max = _max_speed(self.route_file or self.scenario.route_file)
         # The safety layer takes minGap from the flow (the scenario's own vehicle types), never
-        # from an expert's route file, whose minGap is a parameter of the expert.
-        self._flow_min_gap = _flow_min_gaps(Path(self.scenario.route_file))
+        # from an expert's route file, whose minGap is a parameter of the expert. Only ceiling
+        # control needs it, so only it parses the flow again.
+        ceiling = self.controlled and self.control == "ceiling"
+        self._flow_min_gap = _flow_min_gaps(Path(self.scenario.route_file)) if ceiling else {}
         self._net_ready = True
 
     # -- episode control ----------------------------------------------------------------------
@@ -562,17 +564,8 @@ class TrafficSim:
             p = safety_type_params(length=key[0], width=key[1], max_speed=key[2],
                                    min_gap=key[3], accel=self.accel, decel=self.decel,
                                    step_length=self.step_length)
-            vt.setLength(tid, p["length"])
-            vt.setWidth(tid, p["width"])
-            vt.setMaxSpeed(tid, p["maxSpeed"])
-            vt.setMinGap(tid, p["minGap"])
-            vt.setAccel(tid, p["accel"])
-            vt.setDecel(tid, p["decel"])
-            vt.setEmergencyDecel(tid, p["emergencyDecel"])
-            vt.setApparentDecel(tid, p["apparentDecel"])
-            vt.setTau(tid, p["tau"])
-            vt.setImperfection(tid, p["sigma"])
-            vt.setSpeedDeviation(tid, p["speedDev"])
+            for attr, value in p.items():
+                getattr(vt, _VTYPE_SETTER[attr])(tid, value)
             self._safety_types[key] = tid
         veh.setType(vid, tid)
         # The speed factor was drawn at insertion from the old type: make it exactly 1, so
@@ -897,6 +890,13 @@ def _max_speed(route_file: Path) -> float:
     speeds = [float(el.get("maxSpeed", "55.56")) for _, el in ET.iterparse(route_file)
               if el.tag == "vType"]
     return max(speeds) if speeds else 55.56
+
+
+#: libsumo ``vehicletype`` setter of each vType attribute of :func:`safety_type_params`.
+_VTYPE_SETTER = {"length": "setLength", "width": "setWidth", "maxSpeed": "setMaxSpeed",
+                 "minGap": "setMinGap", "accel": "setAccel", "decel": "setDecel",
+                 "emergencyDecel": "setEmergencyDecel", "apparentDecel": "setApparentDecel",
+                 "tau": "setTau", "sigma": "setImperfection", "speedDev": "setSpeedDeviation"}
 
 
 def safety_type_params(*, length: float, width: float, max_speed: float, min_gap: float,
