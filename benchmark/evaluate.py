@@ -21,6 +21,7 @@ import numpy as np
 
 from benchmark.demos import Demonstrations, record
 from benchmark.env.core import TrafficSim
+from benchmark.env.make import make_sim
 from benchmark.experts import expert_route_file, get_expert, write_vtype_variant
 from benchmark.metrics import run_summary, trajectory_rmse
 from benchmark.plugins import SpeedPolicy, SumoModel
@@ -114,12 +115,12 @@ def rollout(task: Any, horizon: float, policy: Any, seed: int, *, scenario: Scen
         else:
             rf = write_vtype_variant(scenario, "model", policy.model, policy.params,
                                      policy.per_vehicle, base=base_route_file(task, scenario))
-        sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
+        sim = make_sim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
                          accel=dyn.accel, decel=dyn.decel, controlled=False, route_file=rf,
                          reward_fn=reward_fn)
         act = None
     elif isinstance(policy, SpeedPolicy):
-        sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
+        sim = make_sim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
                          accel=dyn.accel, decel=dyn.decel, controlled=True,
                          route_file=task_route_file(task, scenario), reward_fn=reward_fn,
                          control=task.control)
@@ -226,7 +227,7 @@ def demonstrations_for(task: Any, horizon: float, seed: int, *, cache: Path | No
     if (folder / "manifest.json").is_file():
         return Demonstrations.load(folder)
     rf = expert_route_file(scenario, expert)
-    sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
+    sim = make_sim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
                      accel=task.dynamics.accel, decel=task.dynamics.decel, controlled=False,
                      route_file=rf)
     try:

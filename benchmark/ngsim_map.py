@@ -1250,7 +1250,7 @@ def ngsim_demonstrations(task: Any, horizon: float, seed: int, *, scenario: Any,
         NgsimMappingError: a task that cannot use the NGSIM expert.
     """
     from benchmark.demos import Demonstrations, record
-    from benchmark.env.core import TrafficSim
+    from benchmark.env.make import make_sim
     from benchmark.experts import get_expert
     from benchmark.versioning import DEMO_CODE, code_hash
 
@@ -1265,7 +1265,7 @@ def ngsim_demonstrations(task: Any, horizon: float, seed: int, *, scenario: Any,
     folder = (cache or _cache_root() / "demos") / f"{task.dataset}-ngsim-{key}"
     if (folder / "manifest.json").is_file():
         return Demonstrations.load(folder)
-    sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
+    sim = make_sim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
                      accel=task.dynamics.accel, decel=task.dynamics.decel, controlled=True,
                      route_file=prep.route_file, control="direct")  # a replay must drive as recorded
     policy = ReplayPolicy(prep.table, step_length=task.step_length, v_max=V_MAX,

@@ -246,10 +246,10 @@ def train_reward_policy(scenario: Any, task: Any, horizon: float, dynamics: Any,
     parameterisation of ``init_policy`` (:data:`EXPERT_ACTION` if none), with the window (or
     acceleration interval) of ``dynamics`` if it uses window or acceleration actions.
     """
-    from benchmark.env.core import TrafficSim
+    from benchmark.env.make import make_sim
     from methods._learned import policy_env
 
-    sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
+    sim = make_sim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
                      accel=dynamics.accel, decel=dynamics.decel, controlled=True, record=False,
                      control=task.control)
     if learned_reward is None:
@@ -296,9 +296,9 @@ def evaluate_reward(task: Any, horizon: float, policy: Any, seed: int, dynamics:
 
 def _n_lanes(scenario: Any) -> int:
     """Lanes of the observation one-hot (read from the net; no simulation is started)."""
-    from benchmark.env.core import TrafficSim
+    from benchmark.env.make import make_sim
 
-    return len(TrafficSim(scenario, seed=0, horizon=1.0).lane_ids)
+    return len(make_sim(scenario, seed=0, horizon=1.0).lane_ids)
 
 
 def reward_rank_correlation(learned: Callable[[np.ndarray], np.ndarray], demos: Any) -> float:
@@ -392,7 +392,7 @@ def _train_expert(scenario: Any, task: Any, horizon: float, init: Any, seed: int
     """
     import copy
 
-    from benchmark.env.core import TrafficSim
+    from benchmark.env.make import make_sim
     from methods._learned import BetaSpeedPolicy, policy_env
 
     dyn = dynamics or task.dynamics
@@ -415,7 +415,7 @@ def _train_expert(scenario: Any, task: Any, horizon: float, init: Any, seed: int
     while done < total:
         n = min(EXPERT_EVAL_EVERY * per_episode, total - done)
         # One simulation per process (libsumo): train, close, then evaluate in a fresh one.
-        sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
+        sim = make_sim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
                          accel=dyn.accel, decel=dyn.decel, controlled=True, record=False,
                          control=task.control)
         sim.reward_fn = HandcraftedReward(len(sim.lane_ids))
@@ -533,7 +533,7 @@ def _control_tag(task: Any) -> str:
 def learned_expert_demos(task: Any, horizon: float, seed: int, *, scenario: Any) -> Any:
     """Demonstrations of the reward-optimal expert (recorded once, cached, validated)."""
     from benchmark.demos import Demonstrations, record
-    from benchmark.env.core import TrafficSim
+    from benchmark.env.make import make_sim
     from benchmark.scenario import CACHE_ROOT
     from benchmark.versioning import EVAL_CODE, code_hash, methods_code_hash
     from methods._learned import BetaSpeedPolicy
@@ -544,7 +544,7 @@ def learned_expert_demos(task: Any, horizon: float, seed: int, *, scenario: Any)
     folder = CACHE_ROOT / "demos" / key
     if (folder / "manifest.json").is_file():
         return Demonstrations.load(folder)
-    sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
+    sim = make_sim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
                      accel=task.dynamics.accel, decel=task.dynamics.decel, controlled=True,
                      control=task.control)
     speed_policy = BetaSpeedPolicy(pol)

@@ -86,13 +86,13 @@ def simulate(scenario: Any, step_length: float, horizon: float, seed: int,
              max_decel: float | None = None) -> tuple[dict[str, np.ndarray], int]:
     """One trial (runs in a worker process): Krauss with ``params`` drives; return the
     trajectory and the simulator steps spent."""
-    from benchmark.env.core import TrafficSim
+    from benchmark.env.make import make_sim
     from benchmark.experts import write_vtype_variant
 
     rf = write_vtype_variant(scenario, "trial", "Krauss", vtype_params(params, max_decel),
                              folder=Path(folder),
                              base=Path(base) if base else None)
-    sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=step_length,
+    sim = make_sim(scenario, seed=seed, horizon=horizon, step_length=step_length,
                      controlled=False, route_file=rf)
     try:
         sim.reset()

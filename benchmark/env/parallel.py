@@ -54,6 +54,7 @@ from pettingzoo import ParallelEnv
 
 from benchmark import sumo as _sumo
 from benchmark.env.core import FAR, N_FEATURES, StepBatch, TrafficSim
+from benchmark.env.make import make_sim
 from benchmark.scenario import Scenario, build
 
 #: SUMO's default vehicle length (m), used when a vType sets none.
@@ -94,7 +95,7 @@ class TrafficParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
                  controlled: bool = True, route_file: Path | None = None, record: bool = True,
                  reward_fn: Any = None, extra_sumo_options: tuple[str, ...] = (),
                  control: str = "direct") -> None:
-        self.sim = TrafficSim(scenario, seed=seed, horizon=horizon, step_length=step_length,
+        self.sim = make_sim(scenario, seed=seed, horizon=horizon, step_length=step_length,
                               accel=accel, decel=decel, controlled=controlled,
                               route_file=route_file, record=record, reward_fn=reward_fn,
                               extra_sumo_options=extra_sumo_options, control=control)
