@@ -54,7 +54,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    from benchmark.runner import task_unavailable_reason
+    from benchmark.run.plan import task_unavailable_reason
 
     reg = _registry(args)
     print("Tasks:")
@@ -206,8 +206,11 @@ def _manifest_hint(pr: Any, man: dict[str, Any]) -> str:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from benchmark.backends import import_ray, make_backend
-    from benchmark.runner import DEFAULT_RESULTS, clean_orphans, lock_holder, plan, sweep
+    from benchmark.run.backends import import_ray, make_backend
+    from benchmark.run.paths import DEFAULT_RESULTS
+    from benchmark.run.plan import plan
+    from benchmark.run.store import clean_orphans, lock_holder
+    from benchmark.run.sweep import sweep
 
     try:
         jobs = _count(args.jobs, "--jobs")
@@ -311,7 +314,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_collect(args: argparse.Namespace) -> int:
     from benchmark.results import collect
-    from benchmark.runner import DEFAULT_RESULTS
+    from benchmark.run.paths import DEFAULT_RESULTS
 
     results = Path(args.results or DEFAULT_RESULTS)
     rows, runs = collect(results, args.profile)
@@ -327,7 +330,7 @@ def cmd_collect(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     from benchmark.results import report
-    from benchmark.runner import DEFAULT_RESULTS
+    from benchmark.run.paths import DEFAULT_RESULTS
 
     results = Path(args.results or DEFAULT_RESULTS)
     out = Path(getattr(args, "out", None) or Path("reports") / args.profile)
@@ -472,10 +475,10 @@ def main(argv: list[str] | None = None) -> int:
 
         # Through the environment, so spawned workers (and Ray workers started here) see it.
         os.environ["LEARNSIM_NGSIM_CSV"] = str(Path(args.ngsim_csv).resolve())
-    from benchmark.backends import BackendError
     from benchmark.datasets import DatasetError
     from benchmark.ngsim import NgsimDataMissing
     from benchmark.plugins import PluginError
+    from benchmark.run.backends import BackendError
     from benchmark.sumo import SumoUnavailableError
     from benchmark.tasks import TaskConfigError
 

@@ -12,20 +12,25 @@ the environment clips them to the task's dynamics, which is the physics, not a r
 
 from __future__ import annotations
 
+import sys
 import time
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from benchmark.demos import Demonstrations, record
+from benchmark.api import SpeedPolicy, SumoModel
+from benchmark.demos import Demonstrations
 from benchmark.env.core import TrafficSim
 from benchmark.env.make import make_sim
-from benchmark.experts import expert_route_file, get_expert, write_vtype_variant
+from benchmark.experts import expert_for
 from benchmark.metrics import run_summary, trajectory_rmse
-from benchmark.plugins import SpeedPolicy, SumoModel
+from benchmark.oracles import one_step_error
+from benchmark.reward import HandcraftedReward, mean_reward
 from benchmark.scenario import Scenario, build
+from benchmark.vtypes import write_vtype_variant
 
 
 class ActionError(ValueError):
@@ -66,30 +71,6 @@ class EvalResult:
     trajectory: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
 
 
-def task_route_file(task: Any, scenario: Scenario) -> Path | None:
-    """The route file of the task's expert run (None for a learned expert: base routes).
-
-    For the NGSIM expert: the routes of the mapped NGSIM tracks (one vehicle per track), which
-    replace the scenario's flow for every run of the task.
-    """
-    expert = get_expert(task.expert)
-    if expert.name == "ngsim":
-        from benchmark.ngsim_map import ngsim_route_file
-
-        return ngsim_route_file(scenario)
-    return expert_route_file(scenario, expert) if expert.is_sumo_model else None
-
-
-def base_route_file(task: Any, scenario: Scenario) -> Path:
-    """The vehicles every run of a task simulates: the scenario's flow, or for a task whose
-    expert is recorded data (NGSIM) the recorded vehicles."""
-    if task.expert == "ngsim":
-        from benchmark.ngsim_map import task_base_route_file
-
-        return task_base_route_file(task, scenario)
-    return Path(scenario.route_file)
-
-
 def rollout(task: Any, horizon: float, policy: Any, seed: int, *, scenario: Scenario | None = None,
             dynamics: Any = None, reward_fn: Any = None) -> tuple[TrafficSim, Any]:
     """Run one episode of a policy (SpeedPolicy or SumoModel); return the closed sim.
@@ -114,7 +95,8 @@ def rollout(task: Any, horizon: float, policy: Any, seed: int, *, scenario: Scen
             rf = policy.route_file
         else:
             rf = write_vtype_variant(scenario, "model", policy.model, policy.params,
-                                     policy.per_vehicle, base=base_route_file(task, scenario))
+                                     policy.per_vehicle,
+                                     base=expert_for(task).base_route_file(task, scenario))
         sim = make_sim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
                          accel=dyn.accel, decel=dyn.decel, controlled=False, route_file=rf,
                          reward_fn=reward_fn)
@@ -122,7 +104,8 @@ def rollout(task: Any, horizon: float, policy: Any, seed: int, *, scenario: Scen
     elif isinstance(policy, SpeedPolicy):
         sim = make_sim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
                          accel=dyn.accel, decel=dyn.decel, controlled=True,
-                         route_file=task_route_file(task, scenario), reward_fn=reward_fn,
+                         route_file=expert_for(task).route_file(task, scenario),
+                         reward_fn=reward_fn,
                          control=task.control)
         act = policy.act
     else:
@@ -144,8 +127,6 @@ def rollout(task: Any, horizon: float, policy: Any, seed: int, *, scenario: Scen
 
 def n_scheduled(route_file: Path, horizon: float) -> int:
     """Vehicles of a route file due to depart before the horizon."""
-    import xml.etree.ElementTree as ET
-
     return sum(1 for _, el in ET.iterparse(route_file)
                if el.tag == "vehicle" and float(el.get("depart", "0")) < horizon)
 
@@ -161,9 +142,9 @@ def evaluate_trajectory(task: Any, horizon: float, policy: Any, seed: int,
     metrics = trajectory_rmse(demos.trajectory(), traj, horizon=horizon,
                               step_length=task.step_length,
                               n_vehicles=len(demos.meta["vehicle_ids"]))
-    metrics.update(run_summary(sim.stats, n_scheduled=n_scheduled(base_route_file(task, scenario),
-                                                                  horizon)))
-    if task.expert != "ngsim":  # the NGSIM replay policy acts only inside its rollout
+    metrics.update(run_summary(sim.stats, n_scheduled=n_scheduled(
+        expert_for(task).base_route_file(task, scenario), horizon)))
+    if expert_for(task).model != "data":  # a replay of recorded data acts only inside its rollout
         metrics.update(one_step_metrics(policy, demos))
     return EvalResult(metrics, sim.stats.steps, sim.stats.vehicle_steps,
                       time.perf_counter() - t0, sim.command, traj)
@@ -180,16 +161,12 @@ def one_step_metrics(policy: Any, demos: Demonstrations) -> dict[str, float]:
     evaluation is untouched; a policy that cannot act on the whole batch, or is not a speed
     policy (SUMO's own model drives a SumoModel), gets no row.
     """
-    from benchmark.oracles import one_step_error
-
     if demos.n_rows == 0 or not isinstance(policy, SpeedPolicy):
         return {}
     ids = [demos.meta["vehicle_ids"][int(i)] for i in demos.vehicle]
     try:
         pred = np.asarray(policy.act(demos.obs, ids), dtype=np.float64).reshape(-1)
     except Exception as exc:  # a diagnostic must not fail a run that evaluated fine
-        import sys
-
         print(f"one-step diagnostic skipped: {type(exc).__name__}: {exc}", file=sys.stderr)
         return {}
     if pred.shape[0] != demos.n_rows:
@@ -199,41 +176,33 @@ def one_step_metrics(policy: Any, demos: Demonstrations) -> dict[str, float]:
     return {k: v for k, v in full.items() if not k.startswith("onestep_share_")}
 
 
-def demonstrations_for(task: Any, horizon: float, seed: int, *, cache: Path | None = None,
-                       scenario: Scenario | None = None) -> Demonstrations:
-    """The task's demonstrations at a horizon: recorded once, cached, validated on load.
+def evaluate_reward(task: Any, horizon: float, policy: Any, seed: int, dynamics: Any, *,
+                    scenario: Any) -> dict[str, float]:
+    """Roll a policy out under ``dynamics`` and score it by the hand-crafted reward."""
+    sim, rewards = rollout(task, horizon, policy, seed, scenario=scenario, dynamics=dynamics,
+                           reward_fn=HandcraftedReward(_n_lanes(scenario)))
+    if rewards:
+        veh = np.concatenate([v for v, _ in rewards])
+        rew = np.concatenate([r for _, r in rewards])
+    else:
+        veh, rew = np.zeros(0, dtype=np.int64), np.zeros(0)
+    out = {"mean_reward": mean_reward(veh, rew)}
+    out.update(run_summary(sim.stats, n_scheduled=n_scheduled(scenario.route_file, horizon)))
+    out["sim_steps"] = float(sim.stats.steps)
+    return out
 
-    The cache key covers the scenario build, the expert definition, seed, horizon, step
-    length and the recording code (a hash of its source files), so any change records anew.
-    """
-    from benchmark.scenario import CACHE_ROOT
 
-    scenario = scenario or build(task.dataset)
-    expert = get_expert(task.expert)
-    if expert.name == "ngsim":
-        # Recorded trajectories, replayed in SUMO (cached by benchmark.ngsim_map).
-        from benchmark.ngsim_map import ngsim_demonstrations
+def _n_lanes(scenario: Any) -> int:
+    """Lanes of the observation one-hot (read from the net; no simulation is started)."""
+    return len(make_sim(scenario, seed=0, horizon=1.0).lane_ids)
 
-        return ngsim_demonstrations(task, horizon, seed, scenario=scenario, cache=cache)
-    if not expert.is_sumo_model:
-        from benchmark import protocols
 
-        return protocols.learned_expert_demos(task, horizon, seed, scenario=scenario)
-    from benchmark.versioning import DEMO_CODE, code_hash
-
-    key = (f"{scenario.key}-{expert.spec_hash()}-s{seed}-h{horizon:g}-dt{task.step_length:g}"
-           f"-c{code_hash(DEMO_CODE)}")
-    folder = (cache or CACHE_ROOT / "demos") / f"{task.dataset}-{expert.name}-{key}"
-    if (folder / "manifest.json").is_file():
-        return Demonstrations.load(folder)
-    rf = expert_route_file(scenario, expert)
-    sim = make_sim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
-                     accel=task.dynamics.accel, decel=task.dynamics.decel, controlled=False,
-                     route_file=rf)
-    try:
-        demos = record(sim, meta={"expert": expert.to_dict(), "dataset": task.dataset,
-                                  "task": task.id})
-    finally:
-        sim.close()
-    demos.save(folder)
-    return Demonstrations.load(folder)
+def with_one_step(rows: dict[str, dict[str, float]], drove: dict[str, Any],
+                  demos: Demonstrations) -> dict[str, dict[str, float]]:
+    """Add each row's one-step error against the task's demonstrations (for the reward
+    protocols: the reward-optimal expert under the training dynamics), as for trajectory
+    runs. Called once every rollout and retraining of a run is done, so it cannot change
+    them."""
+    for label, pol in drove.items():
+        rows[label].update(one_step_metrics(pol, demos))
+    return rows

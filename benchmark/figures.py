@@ -642,7 +642,7 @@ def _load_trajectory(path: Path) -> dict[str, np.ndarray] | None:
 def _demo_folder(manifest: Mapping[str, Any]) -> Path | None:
     """The run's demonstration folder: the recorded path, else the same name in this
     checkout's cache (results copied from another machine keep their absolute path)."""
-    from benchmark.runner import REPO_ROOT
+    from benchmark.run.paths import REPO_ROOT
 
     src = str((manifest.get("demonstrations") or {}).get("source") or "")
     if not src:

@@ -13,9 +13,9 @@ from typing import Any
 
 import pandas as pd
 
-from benchmark.runner import iter_manifests, task_unavailable_reason
+from benchmark.run.plan import plan, task_unavailable_reason
+from benchmark.run.store import METRIC_COLUMNS, iter_manifests
 
-METRIC_COLUMNS = ["run_id", "task_id", "method", "rep", "seed", "metric", "value"]
 RUN_COLUMNS = ["run_id", "task_id", "method", "rep", "status", "error", "wall_time",
                "sim_steps", "vehicle_steps", "manifest_path", "command", "config_hash"]
 
@@ -59,8 +59,6 @@ def drop_stale(rows: pd.DataFrame, runs: pd.DataFrame, results: Path, *, profile
     status ``stale`` and the reason, so nothing disappears silently; runs of plugins that
     are not found now are kept as they are (there is nothing to compare them with).
     """
-    from benchmark.runner import plan
-
     if not len(runs):
         return rows, runs
     known = sorted(set(runs["method"]) & set(plugins))

@@ -1,61 +1,139 @@
-"""Code hashes that key caches and run configurations.
+"""Code hashes that key caches and run configurations, derived from the code's own imports.
 
 A cached artifact is only valid for the code that made it. Instead of version numbers that
-someone must remember to bump, the harness hashes the source files that determine a result
-(as benchopt keys results on the solver file): editing the environment invalidates the
-cached demonstrations and every stored run; editing the report code invalidates nothing.
+someone must remember to bump, or hand-kept file lists that drift, the harness hashes the
+*import closure* of the module that produces a result (as benchopt keys results on the
+solver file): every project module (``benchmark.*``, ``methods.*``) it imports, directly or
+through others, read from the source with ``ast`` (imports inside functions included), never
+by importing it. Editing the environment therefore invalidates the cached demonstrations and
+every stored run; editing the report code invalidates nothing, because no producer imports it.
+
+Registries (protocols, experts, plugins) load their entries by file, not by import
+statement, so a closure never runs through a registry into its siblings: a trajectory run
+does not depend on the reward protocols' code.
 """
 
 from __future__ import annotations
 
+import ast
 import functools
 import hashlib
+from collections.abc import Iterable
 from pathlib import Path
 
-_PKG = Path(__file__).resolve().parent
-_METHODS = _PKG.parent / "methods"
-
-#: Files whose code determines recorded demonstrations.
-DEMO_CODE = ("env/core.py", "demos.py", "experts.py", "scenario.py", "convert.py")
-#: Files whose code determines a trajectory run's metrics (on top of the plugin's own code).
-TRAJECTORY_CODE = DEMO_CODE + ("evaluate.py", "metrics.py", "plugins.py")
-#: Files whose code determines a reward-protocol run: the hand-crafted reward, the
-#: reward-optimal expert and the protocols' training/scoring on top of the above.
-EVAL_CODE = TRAJECTORY_CODE + ("reward.py", "protocols.py")
+#: The repository root: the folder that holds the ``benchmark`` and ``methods`` packages.
+ROOT = Path(__file__).resolve().parent.parent
+#: Top-level packages whose modules count as project code.
+PROJECT_PACKAGES: tuple[str, ...] = ("benchmark", "methods")
 
 
-def eval_code(protocol: str) -> tuple[str, ...]:
-    """The harness files a run of ``protocol`` depends on.
+def module_file(name: str) -> Path | None:
+    """The source file of project module ``name`` (``benchmark.env.core``), or None."""
+    parts = name.split(".")
+    if parts[0] not in PROJECT_PACKAGES:
+        return None
+    base = ROOT.joinpath(*parts)
+    for cand in (base.with_suffix(".py"), base / "__init__.py"):
+        if cand.is_file():
+            return cand
+    return None
 
-    Trajectory runs never call the reward code, so fixing the hand-crafted reward (or the
-    reward-optimal expert) must not throw away hours of stored CFM calibrations.
+
+def _module_name(path: Path) -> str | None:
+    """Dotted name of a file below :data:`ROOT` (None outside it)."""
+    try:
+        rel = path.resolve().relative_to(ROOT)
+    except ValueError:
+        return None
+    parts = list(rel.with_suffix("").parts)
+    if parts and parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts) if parts else None
+
+
+def _with_packages(name: str) -> list[Path]:
+    """The module's file and the ``__init__.py`` of every package above it (importing
+    ``a.b.c`` runs ``a/__init__.py`` and ``a/b/__init__.py`` first)."""
+    parts = name.split(".")
+    out = [module_file(".".join(parts[:i])) for i in range(1, len(parts) + 1)]
+    return [p for p in out if p is not None]
+
+
+@functools.cache
+def direct_imports(path: Path) -> tuple[Path, ...]:
+    """Project modules that the file at ``path`` imports anywhere in its source.
+
+    A file that does not parse imports nothing (its own bytes are still hashed), so a broken
+    plugin still gets a hash.
     """
-    return TRAJECTORY_CODE if protocol == "trajectory" else EVAL_CODE
+    try:
+        tree = ast.parse(path.read_bytes())
+    except (OSError, SyntaxError, ValueError):
+        return ()
+    me = _module_name(path) or ""
+    package = me if path.name == "__init__.py" else me.rpartition(".")[0]
+    found: list[Path] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                found.extend(_with_packages(alias.name))
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                anchor = package.split(".") if package else []
+                anchor = anchor[: len(anchor) - (node.level - 1)] if node.level > 1 else anchor
+                base = ".".join([*anchor, *([node.module] if node.module else [])])
+            else:
+                base = node.module or ""
+            if not base or base.split(".")[0] not in PROJECT_PACKAGES:
+                continue
+            found.extend(_with_packages(base))
+            for alias in node.names:  # `from benchmark.learners import npmlp`: a submodule
+                sub = module_file(f"{base}.{alias.name}")
+                if sub is not None:
+                    found.append(sub)
+    me_path = path.resolve()
+    return tuple(dict.fromkeys(p.resolve() for p in found if p.resolve() != me_path))
 
 
-def _hash_files(root: Path, files: tuple[str, ...]) -> str:
-    """sha256 prefix over ``files`` below ``root``, names included (missing files count)."""
+def module_closure(*paths: Path) -> list[Path]:
+    """The files at ``paths`` and every project module they import, transitively (sorted,
+    the given files first in their order)."""
+    start = [Path(p).resolve() for p in paths]
+    seen: dict[Path, None] = dict.fromkeys(start)
+    todo = list(start)
+    while todo:
+        for dep in direct_imports(todo.pop()):
+            if dep not in seen:
+                seen[dep] = None
+                todo.append(dep)
+    return start + sorted(p for p in seen if p not in start)
+
+
+def _label(path: Path) -> str:
+    try:
+        return path.relative_to(ROOT).as_posix()
+    except ValueError:
+        return path.name
+
+
+def hash_files(paths: Iterable[Path]) -> str:
+    """sha256 prefix over files, their repository-relative names included."""
     h = hashlib.sha256()
-    for rel in files:
-        p = root / rel
-        h.update(rel.encode())
+    for p in paths:
+        h.update(_label(p).encode() + b"\0")
         h.update(p.read_bytes() if p.is_file() else b"<missing>")
     return h.hexdigest()[:12]
 
 
-@functools.cache
-def code_hash(files: tuple[str, ...]) -> str:
-    """sha256 prefix over the given files of the ``benchmark`` package (missing files count)."""
-    return _hash_files(_PKG, files)
+def closure_hash(*paths: Path) -> str:
+    """:func:`hash_files` over the import closure of ``paths``: the key of what they make."""
+    return hash_files(module_closure(*paths))
 
 
-#: The shared learner modules the harness itself trains with (the reward-optimal expert:
-#: behavioural cloning warm start, then PS-TRPO on the hand-crafted reward), with every
-#: ``methods`` module they import (tests/test_versioning.py checks the list is closed).
-EXPERT_TRAINER_CODE = ("_action.py", "_learned.py", "_nets.py", "_npmlp.py", "_ps_trpo.py")
-
-
-@functools.cache
-def methods_code_hash(files: tuple[str, ...] = EXPERT_TRAINER_CODE) -> str:
-    """sha256 prefix over files of the ``methods`` folder, as :func:`code_hash`."""
-    return _hash_files(_METHODS, files)
+def module_hash(*names: str) -> str:
+    """:func:`closure_hash` of project modules given by dotted name."""
+    files = [module_file(n) for n in names]
+    missing = [n for n, f in zip(names, files, strict=True) if f is None]
+    if missing:
+        raise ValueError(f"not a project module: {', '.join(missing)}")
+    return closure_hash(*[f for f in files if f is not None])

@@ -2,9 +2,9 @@
 
 The same Beta actor as the adversarial methods (two hidden layers of 32, ReLU) fitted by
 maximum likelihood to the demonstrations' (observation, next-step speed) pairs, with no
-simulation during training. It acts by the Beta mode (see methods/_learned.py). With
+simulation during training. It acts by the Beta mode (see benchmark/learners/learned.py). With
 ``action="window"`` the speed is a point of the window the dynamics allow instead
-(methods/_action.py).
+(benchmark/learners/action.py).
 """
 
 from __future__ import annotations
@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from benchmark.plugins import FitContext, Method
-from methods._learned import BetaSpeedPolicy, fit_bc, new_speed_policy, policy_actions
+from benchmark.api import FitContext, Method
+from benchmark.learners.learned import BetaSpeedPolicy, fit_bc, new_speed_policy, policy_actions
+from benchmark.learners.nets import BetaPolicy
 
 MICHIE_1990 = """@inproceedings{michie1990cognitive,
   title     = {Cognitive models from subcognitive skills},
@@ -45,7 +46,7 @@ class BC(Method):
         hidden: tuple[int, ...] = (32, 32)
         """Hidden widths of the actor (paper: FC(32), FC(32))."""
         action: str = "speed"
-        """Action parameterisation (methods/_action.py): "speed" (default), "window" or "accel"."""
+        """Action parameterisation (benchmark/learners/action.py): "speed" (default), "window" or "accel"."""
         eval_mode: str = "mode"
         """How the policy acts in evaluation: "mode" (most likely action), "mean" or "sample"."""
 
@@ -73,3 +74,7 @@ class BC(Method):
 
     def policy(self) -> BetaSpeedPolicy:
         return BetaSpeedPolicy(self.net, mode=self.params.eval_mode, seed=self._seed)
+
+    def warm_start(self) -> BetaPolicy:
+        """The fitted actor: dynamics-transfer retraining starts from it."""
+        return self.net

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from benchmark.plugins import FitContext, Method, SumoModel
+from benchmark.api import FitContext, Method, SumoModel
 
 KRAUSS_1998 = """@phdthesis{krauss1998microscopic,
   title  = {Microscopic Modeling of Traffic Flow: Investigation of Collision Free Vehicle Dynamics},

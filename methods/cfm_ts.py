@@ -4,32 +4,22 @@ Neighbourhood moves on a discretised grid of the Krauss parameters (one paramete
 one step), a tabu list with tenure, aspiration when a tabu move improves on the best, moves to
 the best admissible neighbour even when it is worse (what escapes local minima), the best set
 kept. Same trial accounting as CFM-RS (one trial = one simulation; cached grid points cost
-nothing), so the two are comparable. During evaluation the calibrated Krauss model drives.
+nothing; :class:`benchmark.learners.cfm.KraussCalibration`), so the two are comparable.
+During evaluation the calibrated Krauss model drives.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from benchmark.plugins import FitContext, Method, SumoModel
-from methods._calibration import tabu_search
-from methods._cfm import (
-    TrialRunner,
-    coarse_space,
-    krauss_space,
-    merge_results,
-    n_trials,
-    save_result,
-    vtype_params,
-)
-from methods.cfm_rs import OSORIO_2019
+from benchmark.api import FitContext
+from benchmark.learners.calibration import CalibrationResult, ParamSpace, tabu_search
+from benchmark.learners.cfm import KraussCalibration, TrialRunner, coarse_space, merge_results
 
 
-class CFMTS(Method):
+class CFMTS(KraussCalibration):
     name = "CFM-TS"
     description = "Krauss car-following model calibrated by tabu search on position RMSE."
-    cite = OSORIO_2019
-    protocols = ("trajectory",)
     notes = ("Starts at SUMO's Krauss defaults snapped to the grid; half the trials on a "
              "coarse grid (steps x2-4), then the fine grid from the coarse optimum; evaluates "
              "the whole neighbourhood (12 moves) per iteration unless the budget is smaller.")
@@ -45,33 +35,18 @@ class CFMTS(Method):
         workers: int = 0
         """Parallel trial processes; 0 uses the harness's --workers."""
 
-    smoke = {"trials": 3}
-
-    def fit(self, ctx: FitContext) -> None:
-        space = krauss_space(ctx.task.step_length, ctx.task.dynamics)
-        self._max_decel = float(ctx.task.dynamics.decel)
-        budget = n_trials(ctx, self.params.trials)
-        workers = self.params.workers or ctx.n_workers
+    def search(self, space: ParamSpace, objective: TrialRunner, budget: int,
+               ctx: FitContext, workers: int) -> CalibrationResult:
+        """Two stages on one budget: explore on a coarse grid (steps x2-4), then refine on
+        the fine grid from the coarse optimum. A one-step walk on the fine grid alone needs
+        ~20 moves just to cross the box from SUMO's defaults."""
         rng = ctx.rng
-        with TrialRunner(ctx, workers) as objective:
-            # Two stages on one budget: explore on a coarse grid (steps x2-4), then refine on
-            # the fine grid from the coarse optimum. A one-step walk on the fine grid alone
-            # needs ~20 moves just to cross the box from SUMO's defaults.
-            first = max(1, int(budget * self.params.coarse_share)) if budget > 2 else budget
-            coarse = tabu_search(coarse_space(space), objective, first, rng,
-                                 batch_size=workers, tenure=self.params.tenure)
-            ctx.progress(first / budget)
-            fine = None
-            if budget - first > 0:
-                fine = tabu_search(space, objective, budget - first, rng, batch_size=workers,
-                                   tenure=self.params.tenure,
-                                   start=space.snap(coarse.best_params))
-            ctx.progress(1.0)
-        self.result = merge_results(coarse, fine)
-        self.best = dict(self.result.best_params)
-
-    def save(self, folder) -> None:
-        save_result(self.result, folder)
-
-    def policy(self) -> SumoModel:
-        return SumoModel("Krauss", vtype_params(self.best, self._max_decel))
+        first = max(1, int(budget * self.params.coarse_share)) if budget > 2 else budget
+        coarse = tabu_search(coarse_space(space), objective, first, rng,
+                             batch_size=workers, tenure=self.params.tenure)
+        ctx.progress(first / budget)
+        fine = None
+        if budget - first > 0:
+            fine = tabu_search(space, objective, budget - first, rng, batch_size=workers,
+                               tenure=self.params.tenure, start=space.snap(coarse.best_params))
+        return merge_results(coarse, fine)

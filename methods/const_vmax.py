@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchmark.plugins import FitContext, Method
+from benchmark.api import FitContext, Method
 
 
 class _ConstPolicy:

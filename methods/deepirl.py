@@ -4,21 +4,21 @@ The PS-AIRL paper (App. "Baselines") runs DeepIRL on a tabular abstraction: "Sin
 to deal with large state space, we use spectral clustering to discretize the state extracted
 from the environment into 64 states as the input of DeepIRL." This plugin builds that
 abstraction from the demonstrations and trains the reward network with the simulator-free
-core of ``methods/_maxent_irl.py``:
+core of ``benchmark/learners/maxent_irl.py``:
 
 1. **States.** Each observation is reduced to clustering features (below), a seeded subsample
    of the distinct rows is clustered into ``n_clusters`` (64) states by spectral clustering
-   (:class:`~methods._maxent_irl.StateClusterer`), and every observation, in the
+   (:class:`~benchmark.learners.maxent_irl.StateClusterer`), and every observation, in the
    demonstrations and while driving, is assigned to a state by the clusterer's documented
    out-of-sample rule (majority vote of its 5 nearest subsample points). All downstream code
    uses ``n_clusters_`` (the clusterer may produce fewer states than requested).
 2. **Actions.** The action is discretised into ``n_action_bins`` bins
-   (:class:`~methods._maxent_irl.ActionBinner`).
+   (:class:`~benchmark.learners.maxent_irl.ActionBinner`).
 3. **Model.** ``P[s, a, s']`` is counted from the demonstrations' ``(s, a, s')`` transitions
-   (:func:`~methods._maxent_irl.estimate_transitions`) with the absorbing exit state
+   (:func:`~benchmark.learners.maxent_irl.estimate_transitions`) with the absorbing exit state
    ``n_clusters_`` for vehicles that left the network.
 4. **Reward.** A ReLU MLP over the cluster centroids is trained by the MaxEnt gradient
-   ``mu_E - E[mu]`` (:class:`~methods._maxent_irl.MaxEntDeepIRL`); the expert and model
+   ``mu_E - E[mu]`` (:class:`~benchmark.learners.maxent_irl.MaxEntDeepIRL`); the expert and model
    visitation frequencies use the same ``gamma`` and horizon.
 5. **Policy.** A vehicle acts by the soft-optimal action of its current cluster, mapped back to
    a speed and clipped into ``[0, v_max]`` (the environment then applies the task's
@@ -112,9 +112,9 @@ from typing import Any
 import numpy as np
 import torch
 
+from benchmark.api import FitContext, Method
 from benchmark.env.core import FEATURE_NAMES, PAPER_FEATURES, feature_index
-from benchmark.plugins import FitContext, Method
-from methods._maxent_irl import (
+from benchmark.learners.maxent_irl import (
     ActionBinner,
     MaxEntDeepIRL,
     StateClusterer,

@@ -8,8 +8,10 @@ with sigma > 0) the seed-to-seed difference.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
-from benchmark.plugins import FitContext, Method, Policy, SumoModel
+from benchmark.api import FitContext, Method, Policy
+from benchmark.experts import expert_for
 
 
 class Expert(Method):
@@ -18,6 +20,9 @@ class Expert(Method):
                    "upper bound and the noise floor of each metric.")
     cite = ""
     reference = True
+    role = "expert"
+    order = 0
+    color = "#000000"
     protocols = ("trajectory", "reward-recovery", "dynamics-transfer")
 
     @dataclass
@@ -25,21 +30,15 @@ class Expert(Method):
         """No parameters."""
 
     def fit(self, ctx: FitContext) -> None:
-        self._policy: Policy
-        if ctx.task.expert == "ngsim":
-            # Recorded drivers (NGSIM): replay the record's speeds.
-            from benchmark.ngsim_map import ngsim_expert_policy
-
-            self._policy = ngsim_expert_policy(ctx.scenario)
-        elif ctx.expert_policy is not None:
-            # A learned expert (reward protocols): its policy drives, by its mode.
-            from methods._learned import BetaSpeedPolicy
-
-            self._policy = BetaSpeedPolicy(ctx.expert_policy)
-        elif ctx.expert_route_file is not None:
-            self._policy = SumoModel(model="expert", route_file=ctx.expert_route_file)
-        else:
-            raise ValueError(f"task {ctx.task.id}: no expert model or policy to re-run")
+        # Whatever the expert is (a SUMO model, a learned policy, recorded drivers), it
+        # says how it is re-run (benchmark.experts).
+        self._expert_policy = ctx.expert_policy
+        self._policy: Policy = expert_for(ctx.task).rerun_policy(ctx.task, ctx.scenario,
+                                                                  ctx.expert_policy)
 
     def policy(self) -> Policy:
         return self._policy
+
+    def warm_start(self) -> Any | None:
+        """A learned expert's policy network (dynamics transfer retrains it)."""
+        return self._expert_policy

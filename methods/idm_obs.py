@@ -9,7 +9,7 @@ harness scores for every speed policy).
 
 On the reward protocols the expert is not an IDM driver but a policy trained on the
 hand-crafted reward, which in effect keeps its start, a one-step lookahead maximiser of the
-reward (``benchmark.protocols.lookahead_prior``): there this row drives by that prior, the
+reward (``benchmark.learners.reward_rl.lookahead_prior``): there this row drives by that prior, the
 same oracle role. In dynamics transfer it is applied directly ("IDM-obs (D)") with the prior
 of the training dynamics, as a policy that cannot retrain.
 """
@@ -21,8 +21,10 @@ from typing import Any
 
 import numpy as np
 
+from benchmark.api import FitContext, Method
+from benchmark.experts import expert_for
+from benchmark.learners.reward_rl import lookahead_prior
 from benchmark.oracles import IdmParams, idm_on_observation
-from benchmark.plugins import FitContext, Method
 
 
 class _PriorPolicy:
@@ -73,9 +75,7 @@ class IdmObs(Method):
         self._v_max = float(d.meta.get("v_max", 11.11))
         self._step = float(ctx.task.step_length)
         self._prior = None
-        if ctx.task.expert == "reward-optimal":
-            from benchmark.protocols import lookahead_prior
-
+        if expert_for(ctx.task).kind == "reward-optimal":
             self._prior = lookahead_prior(d.obs.shape[1], ctx.task.dynamics, self._step,
                                           self._v_max)
         p = self.params

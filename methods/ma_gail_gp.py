@@ -1,7 +1,8 @@
 """MA-GAIL-GP: MA-GAIL with the settings that stop its racing in 300 s HZ-3 fits (not the paper's).
 
-The method is MA-GAIL's (``methods/ma_gail.py``); only three defaults differ, each an
-option of the shared adversarial core, chosen from the ablations in NOTES.md:
+The method is MA-GAIL's (a GAIL discriminator on the shared adversarial core,
+:class:`benchmark.learners.adversarial.AdversarialMethod`); only three defaults differ, each
+an option of that core, chosen from the ablations in NOTES.md ("MA-GAIL-GP"):
 
 * ``action="accel"``: the policy picks an acceleration, so a stopped vehicle can hold
   exactly 0 (a Beta over speeds never samples exactly 0: sampled vehicles creep through
@@ -11,11 +12,7 @@ option of the shared adversarial core, chosen from the ablations in NOTES.md:
   the second one; without it the generator collapses onto cruising at v_max;
 * ``bc_epochs=20``: a warm start that already stops at red lights (5 epochs races).
 
-Measured (hz3, 30,000-step fits evaluated over 300 s, seeds 0-2): 90 / 88 / 69 m position
-RMSE and 8 / 2 / 9 red-light violations, against MA-GAIL's 146 m / 29; more collisions
-(19-41). At the paper profile (500k steps, 3600 s) it does not hold: 181 / 154 m, 566 / 267
-violations, 99 / 498 collisions on seeds 0 / 1 (MA-GAIL: 197 / 194 m). Unlisted, so default
-sweeps and the paper tables keep the paper's MA-GAIL; run it by name::
+Unlisted, so default sweeps and the paper tables keep the paper's MA-GAIL; run it by name::
 
     python -m benchmark run --profile ci --tasks hz3/trajectory-v0 --methods MA-GAIL-GP
 """
@@ -24,7 +21,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from methods.ma_gail import MAGAIL, ZHENG_2020, AdversarialParams
+import numpy as np
+
+from benchmark.learners.adversarial import ZHENG_2020, AdversarialMethod, AdversarialParams
 
 
 @dataclass
@@ -39,7 +38,7 @@ class MAGAILGPParams(AdversarialParams):
     """Behavioural-cloning warm start (MA-GAIL: 5)."""
 
 
-class MAGAILGP(MAGAIL):
+class MAGAILGP(AdversarialMethod):
     name = "MA-GAIL-GP"
     description = ("MA-GAIL with acceleration actions, an R1 gradient penalty on the "
                    "discriminator and a 20-epoch BC warm start (our variant, not the paper's).")
@@ -47,5 +46,9 @@ class MAGAILGP(MAGAIL):
     notes = ("Variant of MA-GAIL (methods/ma_gail_gp.py): action=accel, disc_grad_penalty=1, "
              "bc_epochs=20; keeps the generator from collapsing onto cruising at v_max.")
     listed = False
-
+    discriminator = "gail"
     Params = MAGAILGPParams
+
+    def learned_reward(self, obs: np.ndarray, act: np.ndarray | None = None) -> np.ndarray:
+        """The surrogate reward logit D(s, a) (default a: the policy's mean action)."""
+        return self.trainer.state_reward(obs, act)

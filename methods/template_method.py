@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from benchmark.api import FitContext, Method
 from benchmark.env.core import feature_index
-from benchmark.plugins import FitContext, Method
 
 
 class _HeadwayPolicy:

@@ -27,13 +27,13 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from benchmark.evaluate import demonstrations_for, task_route_file  # noqa: E402
+from benchmark.learners.action import action_space  # noqa: E402
+from benchmark.learners.adversarial import AdversarialConfig, AdversarialTrainer, AIRLDiscriminator  # noqa: E402
+from benchmark.learners.learned import ExpertTransitions, policy_env  # noqa: E402
+from benchmark.learners.ps_trpo import PSTRPO, PSTRPOConfig  # noqa: E402
 from benchmark.plugins import FitContext  # noqa: E402
 from benchmark.scenario import build  # noqa: E402
 from benchmark.tasks import load_tasks  # noqa: E402
-from methods._action import action_space  # noqa: E402
-from methods._adversarial import AdversarialConfig, AdversarialTrainer, AIRLDiscriminator  # noqa: E402
-from methods._learned import ExpertTransitions, policy_env  # noqa: E402
-from methods._ps_trpo import PSTRPO, PSTRPOConfig  # noqa: E402
 from methods.ma_gail import AdversarialParams  # noqa: E402
 
 
@@ -77,7 +77,7 @@ def main() -> int:
     # 2. PS-AIRL training on the same env settings (after the same warm-up).
     cfg = PSTRPOConfig(update_period=p.update_period, critic_epochs=p.generator_epochs,
                        batch_size=p.batch_size, seed=0)
-    # The plugin's default action parameterisation (methods/_action.py).
+    # The plugin's default action parameterisation (benchmark/learners/action.py).
     a_low, a_high, window = action_space(p.action, demos.obs.shape[1], ctx.task.dynamics,
                                          ctx.task.step_length, high)
     algo = PSTRPO(demos.obs.shape[1], a_low, a_high, cfg)

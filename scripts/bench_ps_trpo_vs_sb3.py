@@ -40,7 +40,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from methods._ps_trpo import PSTRPO, GymAgentBatchEnv, PSTRPOConfig  # noqa: E402
+from benchmark.learners.ps_trpo import PSTRPO, GymAgentBatchEnv, PSTRPOConfig  # noqa: E402
 
 ENV_ID = "Pendulum-v1"
 EVAL_SEED0 = 10_000  # evaluation episodes use seeds EVAL_SEED0 + k, disjoint from training

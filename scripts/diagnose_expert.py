@@ -28,10 +28,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import benchmark.protocols as P  # noqa: E402
 from benchmark.env.core import TrafficSim, feature_index  # noqa: E402
 from benchmark.evaluate import demonstrations_for  # noqa: E402
+from benchmark.learners.learned import BetaSpeedPolicy, policy_env  # noqa: E402
 from benchmark.reward import HandcraftedReward  # noqa: E402
 from benchmark.scenario import build  # noqa: E402
 from benchmark.tasks import load_tasks  # noqa: E402
-from methods._learned import BetaSpeedPolicy, policy_env  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

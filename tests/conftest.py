@@ -51,7 +51,7 @@ def tiny_scenario() -> Scenario:
 
 @contextlib.contextmanager
 def _process_state_restored() -> Iterator[None]:
-    """Undo the process-wide settings that ``benchmark.runner.execute`` makes when a test runs
+    """Undo the process-wide settings that ``benchmark.run.worker.execute`` makes when a test runs
     it in this process (SIGALRM handler and timer, global numpy seed, torch threads)."""
     import signal
 

@@ -1,4 +1,4 @@
-"""The window action parameterisation (methods/_action.py): mapping, real SUMO stepping, and
+"""The window action parameterisation (benchmark/learners/action.py): mapping, real SUMO stepping, and
 the learners that can use it (BC, MA-GAIL)."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from benchmark.env.core import N_FEATURES, TrafficSim, feature_index
-from methods._action import SpeedWindow, WindowActionEnv, check_action, make_window
+from benchmark.learners.action import SpeedWindow, WindowActionEnv, check_action, make_window
 
 N_LANES = 3
 OBS_DIM = N_LANES + N_FEATURES
@@ -162,10 +162,10 @@ def test_learners_with_window_actions_fit_drive_and_repeat(method: str, action: 
 @pytest.mark.parametrize("action", ["window", "accel"])
 def test_retraining_keeps_window_actions_with_the_new_dynamics(action: str, tiny_scenario) -> None:
     """Dynamics transfer: a window (or acceleration) policy retrained under 5/5 gets the 5/5
-    interval of the same kind; a policy applied directly keeps its own (methods/_action.py)."""
+    interval of the same kind; a policy applied directly keeps its own (benchmark/learners/action.py)."""
+    from benchmark.learners.learned import new_speed_policy
     from benchmark.protocols import train_reward_policy
     from benchmark.tasks import load_tasks
-    from methods._learned import new_speed_policy
 
     task = load_tasks().get("tiny/dynamics-transfer-v0")
     sim = TrafficSim(tiny_scenario, seed=0, horizon=1.0)
@@ -209,9 +209,9 @@ def test_adversarial_diagnostics_carry_the_rollout_census(tiny_scenario, tmp_pat
     """Every adversarial iteration logs the share of stopped vehicles and the mean speed of its
     rollout beside the expert's (the census that shows a generator that never waits)."""
     from benchmark.evaluate import demonstrations_for, task_route_file
+    from benchmark.learners.adversarial import HALTING_SPEED
     from benchmark.plugins import FitContext
     from benchmark.tasks import load_tasks
-    from methods._adversarial import HALTING_SPEED
     from methods.ps_airl import PSAIRL
 
     task = load_tasks().get("tiny/trajectory-v0")

@@ -1,4 +1,4 @@
-"""Tests of benchmark.backends: the local process backend and the Ray backend.
+"""Tests of benchmark.run.backends: the local process backend and the Ray backend.
 
 Local: a worker that dies is recorded as failed and the sweep goes on; a worker stuck in
 native code is killed from the parent side and recorded as timeout; memory per worker (its
@@ -27,14 +27,17 @@ from typing import Any
 import pandas as pd
 import pytest
 
-from benchmark.backends import (
+from benchmark.plugins import discover
+from benchmark.run.backends import (
     BackendError,
     LocalBackend,
     describe_exit,
     make_backend,
 )
-from benchmark.plugins import discover
-from benchmark.runner import PlannedRun, iter_manifests, plan, read_manifest, sweep
+from benchmark.run.plan import plan
+from benchmark.run.spec import PlannedRun
+from benchmark.run.store import iter_manifests, read_manifest
+from benchmark.run.sweep import sweep
 from benchmark.tasks import DEFAULT_TASKS_PATH, load_tasks
 
 REPO = Path(__file__).resolve().parent.parent
@@ -258,7 +261,7 @@ def local_reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, lis
 @pytest.mark.slow
 def test_ray_backend_stores_the_same_results_as_local(
         ray_cluster: str, local_reference: tuple[Path, list[PlannedRun]], tmp_path: Path) -> None:
-    from benchmark.backends import RayBackend
+    from benchmark.run.backends import RayBackend
 
     results = tmp_path / "results"
     runs, _ = plan(load_tasks(), discover(), profile=PROFILE, tasks=TINY, methods=REFERENCE,
@@ -287,7 +290,7 @@ def test_ray_backend_stores_the_same_results_as_local(
 @pytest.mark.slow
 def test_ray_worker_that_dies_or_hangs_is_recorded_and_the_others_finish(
         ray_cluster: str, tmp_path: Path) -> None:
-    from benchmark.backends import RayBackend
+    from benchmark.run.backends import RayBackend
 
     paths = copy_plugins(tmp_path / "plugins", "die_in_fit.py", "hang_in_native.py")
     reg = load_tasks(tasks_copy(tmp_path, WALL))

@@ -28,13 +28,16 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchmark import runner as runner_mod
 from benchmark import scenario as scenario_mod
 from benchmark.cli import main
 from benchmark.datasets import DATASETS, DatasetError, get_dataset
 from benchmark.demos import DemonstrationError, Demonstrations
 from benchmark.plugins import discover
-from benchmark.runner import execute, plan, read_manifest
+from benchmark.run import store as store_mod
+from benchmark.run import worker as worker_mod
+from benchmark.run.plan import plan
+from benchmark.run.store import read_manifest
+from benchmark.run.worker import execute
 from benchmark.tasks import known_datasets, load_tasks
 
 REPO = Path(__file__).resolve().parent.parent
@@ -304,7 +307,7 @@ def test_damaged_network_names_the_file_at_reset(
         sim.reset()
     assert str(info.value) == f"{net}:2:2: unclosed token"
     # SUMO's own words (the harness shows them where libsumo only says "Process Error").
-    assert runner_mod.network_problem(net) == (
+    assert worker_mod.network_problem(net) == (
         f"Error: unexpected end of input In file '{net}' At line/column 4/1.")
 
 
@@ -425,7 +428,7 @@ def test_disk_full_while_storing_is_recorded_and_nothing_looks_finished(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     spec = _spec(tmp_path)
     final = Path(spec.run_dir)
-    real = runner_mod._write_metrics
+    real = store_mod.write_metrics
     calls = {"n": 0}
 
     def full_once(folder: Path, rows: list[dict[str, Any]]) -> None:
@@ -437,7 +440,7 @@ def test_disk_full_while_storing_is_recorded_and_nothing_looks_finished(
             raise _enospc(str(folder / "metrics.parquet"))
         real(folder, rows)
 
-    monkeypatch.setattr(runner_mod, "_write_metrics", full_once)
+    monkeypatch.setattr(store_mod, "write_metrics", full_once)
     man = execute(spec)
     assert man["status"] == "failed" and man["failed_in"] == "store"
     assert man["error"] == (f"disk full (No space left on device) while writing {final}; free "
@@ -462,7 +465,7 @@ def test_disk_still_full_leaves_no_record_and_says_so(
     def always_full(folder: Path, rows: list[dict[str, Any]]) -> None:
         raise _enospc()
 
-    monkeypatch.setattr(runner_mod, "_write_metrics", always_full)
+    monkeypatch.setattr(store_mod, "write_metrics", always_full)
     man = execute(spec)
     assert man["status"] == "failed" and man["stored"] is False
     assert man["error"] == (

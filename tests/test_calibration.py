@@ -9,7 +9,7 @@ import re
 import numpy as np
 import pytest
 
-from methods._calibration import (
+from benchmark.learners.calibration import (
     KRAUSS_SPACE,
     CalibrationResult,
     ParamSpace,
@@ -337,7 +337,7 @@ def test_cache_hits_do_not_spend_budget_random_search_on_grid() -> None:
 
 
 def test_duplicate_within_one_batch_is_a_cache_hit() -> None:
-    from methods._calibration import _Evaluator
+    from benchmark.learners.calibration import _Evaluator
 
     obj = Recorder(lambda b: [p["x"] for p in b])
     ev = _Evaluator(line_space(), obj, budget=5, batch_size=4)

@@ -22,10 +22,10 @@ import pytest
 
 from benchmark.evaluate import demonstrations_for, evaluate_trajectory, task_route_file
 from benchmark.experts import get_expert
+from benchmark.learners.cfm import krauss_space
 from benchmark.plugins import FitContext, SumoModel
 from benchmark.scenario import build
 from benchmark.tasks import load_tasks
-from methods._cfm import krauss_space
 from methods.cfm_rs import CFMRS
 from methods.cfm_ts import CFMTS
 
@@ -83,8 +83,8 @@ def test_calibrated_models_stay_in_the_tasks_envelope(setting) -> None:
     envelope every learned policy is clipped to (no row wins by braking harder)."""
     import numpy as np
 
+    from benchmark.learners.cfm import vtype_params
     from benchmark.tasks import Dynamics
-    from methods._cfm import vtype_params
 
     task, _, sc, demos, _, _, _ = setting
     space = krauss_space(1.0, Dynamics(accel=2.0, decel=4.0))

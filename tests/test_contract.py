@@ -6,7 +6,7 @@ file in ``methods/`` is tested with no other change. For each plugin:
 * it is available (an unavailable plugin makes a failing test that shows its import error);
 * its class attributes are valid: name, description, known protocols, ``Params`` a dataclass
   whose every field is documented, valid smoke overrides;
-* a smoke run on ``tiny/trajectory-v0`` (``benchmark.runner.execute`` on a planned RunSpec,
+* a smoke run on ``tiny/trajectory-v0`` (``benchmark.run.worker.execute`` on a planned RunSpec,
   into ``tmp_path``) finishes;
 * its policy's actions on real observations lie in ``[0, v_max]`` (a SpeedPolicy), or it is
   a SumoModel;
@@ -49,7 +49,10 @@ from benchmark.plugins import (
     plugin_dependencies,
     validate_class,
 )
-from benchmark.runner import AVAILABLE_PROTOCOLS, RunSpec, execute, plan, sweep
+from benchmark.run.plan import AVAILABLE_PROTOCOLS, plan
+from benchmark.run.spec import RunSpec
+from benchmark.run.sweep import sweep
+from benchmark.run.worker import execute
 from benchmark.tasks import load_tasks
 
 REPO = Path(__file__).resolve().parent.parent
@@ -137,7 +140,7 @@ def test_plugin_is_available(name: str) -> None:
 
 
 def test_plugin_hash_covers_the_private_modules_it_imports(tmp_path: Path) -> None:
-    """Editing a shared private module (methods/_ps_trpo.py...) invalidates its users' runs."""
+    """Editing a shared private module (benchmark/learners/ps_trpo.py...) invalidates its users' runs."""
     d = tmp_path / "methods"
     d.mkdir()
     (d / "_shared.py").write_text("from methods._deeper import X\n")
@@ -395,7 +398,7 @@ def test_adding_a_method_is_one_new_file(tmp_path: Path) -> None:
     assert runs[0].state == "todo"
     res = sweep(runs, jobs=1)
     assert res.finished == [runs[0].spec.run_id], res.failed
-    from benchmark.runner import read_manifest
+    from benchmark.run.store import read_manifest
 
     man = read_manifest(Path(runs[0].spec.run_dir))
     assert man["status"] == "finished"

@@ -32,18 +32,12 @@ import pandas as pd
 import pytest
 
 from benchmark.plugins import discover
-from benchmark.runner import (
-    PlannedRun,
-    _lock,
-    clean_orphans,
-    descendants,
-    iter_manifests,
-    lock_holder,
-    lock_path,
-    plan,
-    read_manifest,
-    sweep,
-)
+from benchmark.run.plan import plan
+from benchmark.run.procinfo import descendants
+from benchmark.run.spec import PlannedRun
+from benchmark.run.store import clean_orphans, iter_manifests, lock_holder, lock_path, read_manifest
+from benchmark.run.store import take_lock as _lock
+from benchmark.run.sweep import sweep
 from benchmark.tasks import load_tasks
 
 REPO = Path(__file__).resolve().parent.parent
@@ -281,7 +275,7 @@ def test_two_runners_on_one_folder_share_the_grid_and_run_nothing_twice(tmp_path
 _HOLDER = """
 import sys, time
 from pathlib import Path
-from benchmark.runner import _lock
+from benchmark.run.store import take_lock as _lock
 fh = _lock(Path(sys.argv[1]))
 print("held" if fh else "busy", flush=True)
 time.sleep(600)

@@ -6,7 +6,7 @@ fit on tiny, actions in ``[0, v_max]``, budget, same seed -> same metrics). Here
 * simulator-free unit tests on synthetic demonstrations: feature map, visitation horizon,
   the fitted pieces' shapes, acting inside the action space, the demonstrated-action
   restriction, ``learned_reward``, saved files and seeded determinism;
-* with SUMO: the ci-profile run on ``tiny/trajectory-v0`` through ``benchmark.runner``
+* with SUMO: the ci-profile run on ``tiny/trajectory-v0`` through ``benchmark.run``
   finishes and beats a trivial baseline (every vehicle always at 0 m/s), and the fitted
   reward on real observations is finite and deterministic.
 """
@@ -255,7 +255,8 @@ def _restore_process_state(restore_process_state: None) -> None:
 @pytest.fixture(scope="module")
 def ci_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, dict[str, Any], Path]:
     """DeepIRL's first ci repetition on tiny, planned and executed as the runner does."""
-    from benchmark.runner import execute, plan
+    from benchmark.run.plan import plan
+    from benchmark.run.worker import execute
     from benchmark.tasks import load_tasks
 
     results = tmp_path_factory.mktemp("deepirl_ci") / "results"
@@ -313,7 +314,7 @@ def test_ci_run_on_tiny_finishes_and_beats_standing_still(ci_run: Any) -> None:
 @pytest.mark.sumo
 def test_learned_reward_on_real_observations_is_finite_and_deterministic(tmp_path: Path) -> None:
     from benchmark.evaluate import demonstrations_for, task_route_file
-    from benchmark.runner import plan
+    from benchmark.run.plan import plan
     from benchmark.scenario import build
     from benchmark.tasks import load_tasks
 

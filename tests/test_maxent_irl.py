@@ -1,4 +1,4 @@
-"""Tests of the simulator-free DeepIRL core (:mod:`methods._maxent_irl`)."""
+"""Tests of the simulator-free DeepIRL core (:mod:`benchmark.learners.maxent_irl`)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import torch
 from scipy.optimize import fsolve
 from scipy.special import logsumexp
 
-from methods._maxent_irl import (
+from benchmark.learners.maxent_irl import (
     ActionBinner,
     MaxEntDeepIRL,
     StateClusterer,

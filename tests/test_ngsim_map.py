@@ -446,7 +446,8 @@ def test_unavailable_without_the_file(task: Task, scene: dict[str, Any], tmp_pat
 
 def _plan(**kwargs: Any) -> tuple[list[Any], list[Any]]:
     """runner.plan() plus the availability check the runner will call (not wired yet)."""
-    from benchmark.runner import SkippedCell, plan
+    from benchmark.run.plan import plan
+    from benchmark.run.spec import SkippedCell
 
     runs, skipped = plan(**kwargs)
     registry = kwargs["registry"]
@@ -470,7 +471,7 @@ def _restore_process_state(restore_process_state_each: None) -> None:
 def test_bc_smoke_run_through_the_runner(scene: dict[str, Any], la: Any, tmp_path: Path,
                                          monkeypatch: pytest.MonkeyPatch) -> None:
     from benchmark.plugins import discover
-    from benchmark.runner import execute
+    from benchmark.run.worker import execute
 
     args = {"registry": load_tasks(), "plugins": discover(), "profile": "smoke",
             "tasks": [TASK_ID], "methods": ["BC"], "results": tmp_path / "results"}

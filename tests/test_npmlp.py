@@ -1,4 +1,4 @@
-"""The numpy minibatch loops (methods/_npmlp.py) against torch autograd and torch.optim.Adam."""
+"""The numpy minibatch loops (benchmark/learners/npmlp.py) against torch autograd and torch.optim.Adam."""
 
 from __future__ import annotations
 
@@ -10,16 +10,16 @@ import pytest
 import torch
 from torch import nn
 
-from methods import _npmlp
-from methods._adversarial import (
+from benchmark.learners import npmlp
+from benchmark.learners.adversarial import (
     AdversarialConfig,
     AdversarialTrainer,
     AIRLDiscriminator,
     GAILDiscriminator,
 )
-from methods._learned import ExpertTransitions
-from methods._nets import adam, mlp
-from methods._npmlp import (
+from benchmark.learners.learned import ExpertTransitions
+from benchmark.learners.nets import adam, mlp
+from benchmark.learners.npmlp import (
     FlatParams,
     NpAdam,
     NpAIRL,
@@ -31,7 +31,7 @@ from methods._npmlp import (
     train_discriminator_gail,
     train_regression,
 )
-from methods._ps_trpo import PSTRPO, PSTRPOConfig
+from benchmark.learners.ps_trpo import PSTRPO, PSTRPOConfig
 
 torch.set_num_threads(1)
 
@@ -323,7 +323,7 @@ def test_ps_trpo_update_numpy_and_torch_paths_agree(monkeypatch: pytest.MonkeyPa
     ro = _rollout(np.random.default_rng(10), 300)
     out = {}
     for enabled in (False, True):
-        monkeypatch.setattr(_npmlp, "ENABLED", enabled)
+        monkeypatch.setattr(npmlp, "ENABLED", enabled)
         algo = PSTRPO(OBS_DIM, 0.0, 10.0, PSTRPOConfig(seed=1))
         algo.policy.norm.update(ro.obs)
         d1 = algo.update(ro)
@@ -353,7 +353,7 @@ def test_train_discriminator_numpy_and_torch_paths_agree(kind: str, monkeypatch:
     ro = _rollout(np.random.default_rng(12), 333)
     res = {}
     for enabled in (False, True):
-        monkeypatch.setattr(_npmlp, "ENABLED", enabled)
+        monkeypatch.setattr(npmlp, "ENABLED", enabled)
         algo = PSTRPO(OBS_DIM, 0.0, 10.0, PSTRPOConfig(seed=2))
         algo.policy.norm.update(ro.obs)
         torch.manual_seed(3)
@@ -375,7 +375,7 @@ def test_train_discriminator_numpy_and_torch_paths_agree(kind: str, monkeypatch:
 
 @pytest.mark.parametrize("kind", ["gail", "airl"])
 def test_gradient_penalty_smooths_the_discriminator_on_expert_inputs(kind: str) -> None:
-    """disc_grad_penalty: trains in torch (whatever _npmlp.ENABLED says) and leaves a
+    """disc_grad_penalty: trains in torch (whatever npmlp.ENABLED says) and leaves a
     discriminator whose logit changes less with the expert rows' inputs."""
     rng = np.random.default_rng(21)
     n_exp = 2000

@@ -147,9 +147,9 @@ def test_residual_expert_starts_at_the_greedy_speed_and_stays_feasible(tiny_scen
     import torch
 
     from benchmark.env.core import TrafficSim
+    from benchmark.learners.learned import BetaSpeedPolicy
     from benchmark.protocols import _expert_policy
     from benchmark.tasks import Dynamics
-    from methods._learned import BetaSpeedPolicy
 
     sim = TrafficSim(tiny_scenario, seed=0, horizon=40.0, controlled=False)
     ids, obs = sim.reset()

@@ -1,4 +1,4 @@
-"""Tests of the PS-TRPO generator optimiser (methods/_ps_trpo.py) and its networks (methods/_nets.py)."""
+"""Tests of the PS-TRPO generator optimiser (benchmark/learners/ps_trpo.py) and its networks (benchmark/learners/nets.py)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from methods._nets import (
+from benchmark.learners.nets import (
     BetaActor,
     BetaPolicy,
     RunningNorm,
@@ -20,7 +20,7 @@ from methods._nets import (
     beta_action_log_prob,
     unit_to_action,
 )
-from methods._ps_trpo import (
+from benchmark.learners.ps_trpo import (
     PSTRPO,
     AgentBatchEnv,
     EpisodeCursor,

@@ -1,4 +1,4 @@
-"""Tests of benchmark.runner: seeds, resume, staleness, failures, timeouts, SIGKILL safety,
+"""Tests of benchmark.run (plan, worker, store, sweep): seeds, resume, staleness, failures, timeouts, SIGKILL safety,
 manifests and argument checks.
 
 Everything runs the ``tiny`` tasks at the ``smoke`` profile into ``tmp_path`` (never the
@@ -26,15 +26,11 @@ import pandas as pd
 import pytest
 
 from benchmark.plugins import discover
-from benchmark.runner import (
-    EVAL_VERSION,
-    PlannedRun,
-    execute,
-    iter_manifests,
-    plan,
-    read_manifest,
-    sweep,
-)
+from benchmark.run.plan import plan
+from benchmark.run.spec import EVAL_VERSION, PlannedRun
+from benchmark.run.store import iter_manifests, read_manifest
+from benchmark.run.sweep import sweep
+from benchmark.run.worker import execute
 from benchmark.seeding import PURPOSE_DEMO, PURPOSE_EVAL, PURPOSE_TRAIN, derive_seed
 from benchmark.tasks import DEFAULT_TASKS_PATH, load_tasks
 
@@ -513,7 +509,7 @@ def test_prepare_task_trains_with_one_torch_thread(monkeypatch: pytest.MonkeyPat
     import torch
 
     from benchmark import evaluate, protocols
-    from benchmark.runner import prepare_task
+    from benchmark.run.worker import prepare_task
 
     seen: list[int] = []
 
@@ -534,7 +530,7 @@ def test_prepare_task_trains_with_one_torch_thread(monkeypatch: pytest.MonkeyPat
 def test_sweep_starts_runs_seed_by_seed(tmp_path: Path) -> None:
     # A sweep stopped early should leave complete single-seed tables: every cell's
     # repetition 0 starts before any repetition 1, the plan's order kept within one.
-    from benchmark.backends import Backend, Outcome
+    from benchmark.run.backends import Backend, Outcome
 
     class Recorder(Backend):
         name = "recorder"

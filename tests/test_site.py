@@ -31,7 +31,9 @@ import browser as chrome  # tests/browser.py: installs and drives headless Chrom
 import pytest
 
 from benchmark.plugins import discover
-from benchmark.runner import REPO_ROOT, plan, sweep
+from benchmark.run.paths import REPO_ROOT
+from benchmark.run.plan import plan
+from benchmark.run.sweep import sweep
 from benchmark.tasks import load_tasks
 
 pytestmark = pytest.mark.sumo

@@ -22,10 +22,10 @@ def test_trajectory_runs_do_not_depend_on_the_reward_code() -> None:
 
 
 def test_reward_protocol_runs_depend_on_the_expert_trainer_code(monkeypatch) -> None:
-    """The reward-optimal expert is trained with methods/_ps_trpo.py: editing it invalidates
+    """The reward-optimal expert is trained with benchmark/learners/ps_trpo.py: editing it invalidates
     reward-protocol runs (and the expert cache), not trajectory runs."""
     from benchmark import versioning
-    from benchmark.runner import config_hash
+    from benchmark.run.plan import config_hash
     from benchmark.tasks import load_tasks
 
     tasks = load_tasks()

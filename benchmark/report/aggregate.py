@@ -16,8 +16,10 @@ import hashlib
 import numpy as np
 import pandas as pd
 
+from benchmark.run.store import METRIC_COLUMNS
+
 #: Columns the input of :func:`aggregate` must have (one row per run and metric).
-ROW_COLUMNS: tuple[str, ...] = ("run_id", "task_id", "method", "rep", "seed", "metric", "value")
+ROW_COLUMNS: tuple[str, ...] = tuple(METRIC_COLUMNS)
 
 #: Columns of the frame :func:`aggregate` returns, in order.
 AGG_COLUMNS: tuple[str, ...] = (

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import learnsim_no_such_dependency  # noqa: F401
 
-from benchmark.plugins import Method
+from benchmark.api import Method
 
 
 class Broken(Method):

@@ -14,7 +14,7 @@ import os
 import time
 from dataclasses import dataclass
 
-from benchmark.plugins import FitContext, Method, SumoModel
+from benchmark.api import FitContext, Method, SumoModel
 
 COUNTER_ENV = "LEARNSIM_TEST_COUNTER"
 

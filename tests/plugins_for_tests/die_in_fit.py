@@ -10,7 +10,7 @@ import os
 import signal
 from dataclasses import dataclass
 
-from benchmark.plugins import FitContext, Method, SumoModel
+from benchmark.api import FitContext, Method, SumoModel
 
 
 class DieInFit(Method):

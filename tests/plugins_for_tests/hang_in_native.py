@@ -10,7 +10,7 @@ import signal
 import time
 from dataclasses import dataclass
 
-from benchmark.plugins import FitContext, Method, SumoModel
+from benchmark.api import FitContext, Method, SumoModel
 
 
 class HangInNative(Method):

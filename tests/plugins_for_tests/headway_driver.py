@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from benchmark.env.core import feature_index
-from benchmark.plugins import FitContext, Method
+from benchmark.api import FitContext, Method
 
 
 class _Policy:

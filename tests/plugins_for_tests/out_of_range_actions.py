@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmark.plugins import FitContext, Method
+from benchmark.api import FitContext, Method
 
 BAD_VALUE = 1000.0  # m/s, far above any v_max
 

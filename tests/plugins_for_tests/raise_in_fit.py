@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from benchmark.plugins import FitContext, Method, SumoModel
+from benchmark.api import FitContext, Method, SumoModel
 
 
 class RaiseInFit(Method):

@@ -9,7 +9,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from benchmark.plugins import FitContext, Method, SumoModel
+from benchmark.api import FitContext, Method, SumoModel
 
 
 class Sleepy(Method):

@@ -1,7 +1,7 @@
 """Where runs execute: a pool of local worker processes, or the tasks of a Ray cluster.
 
-:func:`benchmark.runner.sweep` decides *what* runs (cache, locks, recording); a backend only
-decides *where*. Both backends execute the same :func:`benchmark.runner.execute` in a fresh
+:func:`benchmark.run.sweep.sweep` decides *what* runs (cache, locks, recording); a backend only
+decides *where*. Both backends execute the same :func:`benchmark.run.worker.execute` in a fresh
 process per run (one simulation per process: libsumo's global state, memory and a crash stay
 inside it), so the results store has the same layout and the same numbers either way.
 
@@ -13,7 +13,7 @@ The interface is deliberately small::
 
 A run ends with an :class:`Outcome`: the manifest its worker returned, or, when the worker
 died or was killed, no manifest and the reason; the sweep records those through the same
-path for both backends (:func:`benchmark.runner.record_crash`).
+path for both backends (:func:`benchmark.run.store.record_crash`).
 
 Both backends also enforce the wall-time budget from the outside: ``execute`` stops a run
 with SIGALRM, but a run stuck in native code (a C extension that blocks signals or never
@@ -36,7 +36,9 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from benchmark.runner import RunSpec, descendants, execute, peak_rss_mb
+from benchmark.run.procinfo import descendants, peak_rss_mb
+from benchmark.run.spec import RunSpec
+from benchmark.run.worker import execute
 
 #: Seconds a worker may run past its wall-time budget before the backend kills it: room for
 #: the worker's own orderly timeout (and, on Ray, for the worker's start-up).
@@ -183,7 +185,7 @@ def _kill_tree(pid: int) -> None:
 _PR_SET_PDEATHSIG = 1
 
 
-def _exit_with_parent(parent_pid: int) -> None:
+def exit_with_parent(parent_pid: int) -> None:
     """Make this worker die with the runner that started it.
 
     The runner holds the run's lock; if the runner is killed the kernel releases the lock,
@@ -216,7 +218,7 @@ def _local_worker(spec: RunSpec, conn: Any, parent_pid: int) -> None:
     counts from then, so slow imports on a busy machine do not eat the grace period), then
     ``("manifest", manifest)``.
     """
-    _exit_with_parent(parent_pid)
+    exit_with_parent(parent_pid)
     try:
         conn.send(("started", None))
         manifest = execute(spec)

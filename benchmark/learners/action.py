@@ -169,7 +169,7 @@ def check_action(name: str) -> None:
     """Raise a ValueError that names the choices if ``name`` is not a parameterisation."""
     if name not in ACTIONS:
         raise ValueError(f"action must be one of {ACTIONS}, got {name!r} "
-                         "(see methods/_action.py for what each means)")
+                         "(see benchmark/learners/action.py for what each means)")
 
 
 class WindowActionEnv:

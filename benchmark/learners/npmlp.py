@@ -163,7 +163,7 @@ class FlatParams:
 # The MLP
 # =============================================================================================
 class NpMLP:
-    """Numpy view of an ``nn.Sequential`` built by :func:`methods._nets.mlp`.
+    """Numpy view of an ``nn.Sequential`` built by :func:`benchmark.learners.nets.mlp`.
 
     The structure must be ``Linear, ReLU, Linear, ReLU, ..., Linear`` exactly (anything else,
     e.g. a LayerNorm or a Tanh, raises rather than being silently mis-modelled). Weights are
@@ -406,7 +406,7 @@ def bce_pair_and_grad(logit: np.ndarray, b: int) -> tuple[float, np.ndarray]:
 # Discriminators
 # =============================================================================================
 class NpGAIL:
-    """GAIL discriminator ``logit = net(cat[z, a])`` (``methods._adversarial.GAILDiscriminator``).
+    """GAIL discriminator ``logit = net(cat[z, a])`` (``benchmark.learners.adversarial.GAILDiscriminator``).
 
     Args:
         net: The torch ``nn.Sequential`` (input ``obs_dim + 1``).
@@ -432,7 +432,7 @@ class NpGAIL:
 
 
 class NpAIRL:
-    """AIRL discriminator (``methods._adversarial.AIRLDiscriminator``)::
+    """AIRL discriminator (``benchmark.learners.adversarial.AIRLDiscriminator``)::
 
         logit = r(z) + gamma * (1 - terminal) * h(z_next) - h(z) - logp
 
@@ -498,7 +498,7 @@ def train_regression(net: nn.Sequential, opt: torch.optim.Optimizer, x: np.ndarr
     The weights and Adam state are read from ``net`` / ``opt`` and written back at the end.
 
     Args:
-        net: The network (a :func:`methods._nets.mlp` with one output), updated in place.
+        net: The network (a :func:`benchmark.learners.nets.mlp` with one output), updated in place.
         opt: Its ``torch.optim.Adam`` (state updated in place).
         x: Inputs ``[N, in]``.
         y: Targets ``[N]``.

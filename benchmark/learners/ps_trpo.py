@@ -44,7 +44,7 @@ driving"), which removes the exit-timing incentive at the price of ignoring the 
 the vehicle's trip. The choice is made by the adversarial core, not by this optimiser.
 
 **Observation normalisation.** The collector folds every step's raw observations into the
-policy's :class:`~methods._nets.RunningNorm` *before* acting, so even the first rollout sees
+policy's :class:`~benchmark.learners.nets.RunningNorm` *before* acting, so even the first rollout sees
 sensibly scaled inputs. Raw observations are stored; at update time the "old" policy is
 re-evaluated with the current statistics (as in OpenAI baselines' TRPO), so the importance ratio
 starts at exactly 1 and the KL is measured between parameter sets under one normaliser.
@@ -87,8 +87,8 @@ from torch import nn
 from torch.distributions import Beta, kl_divergence
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
-from methods import _npmlp
-from methods._nets import (
+from benchmark.learners import npmlp
+from benchmark.learners.nets import (
     UNIT_EPS,
     BetaActor,
     BetaPolicy,
@@ -259,7 +259,7 @@ class PSTRPOConfig:
     paper and sb3-contrib). The advantages are standardised, so this is relative to one
     standard deviation of advantage."""
     max_concentration: float | None = None
-    """Cap on the Beta's ``alpha + beta`` (``methods._nets.BetaActor``); None: no cap."""
+    """Cap on the Beta's ``alpha + beta`` (``benchmark.learners.nets.BetaActor``); None: no cap."""
     seed: int = 0
     """Seed of the numpy Generator and of the private torch RNG stream."""
 
@@ -649,7 +649,7 @@ class PSTRPO:
 
     Attributes:
         config: Hyper-parameters.
-        policy: The shared :class:`~methods._nets.BetaPolicy` (normaliser + Beta actor); this is
+        policy: The shared :class:`~benchmark.learners.nets.BetaPolicy` (normaliser + Beta actor); this is
             what a simulator runs for every vehicle.
         critic: State-value network (fed by ``policy.norm``).
         cursor: The env episode in progress (continues across ``collect``/``learn`` calls).
@@ -787,10 +787,10 @@ class PSTRPO:
         ret = torch.as_tensor(ret_np, dtype=torch.float32)
         n = len(ro)
         losses: list[float] = []
-        if _npmlp.ENABLED:
+        if npmlp.ENABLED:
             # Same loop in numpy (same permutations, same Adam): at batch 64 a torch step is
             # almost all per-call overhead. Weights and Adam state round-trip through torch.
-            all_losses = _npmlp.train_regression(self.critic.net, self.critic_opt, z.numpy(), ret.numpy(),
+            all_losses = npmlp.train_regression(self.critic.net, self.critic_opt, z.numpy(), ret.numpy(),
                                                  epochs=cfg.critic_epochs, batch_size=cfg.batch_size,
                                                  rng=self.rng)
             losses = [float(x) for x in all_losses[-1]] if len(all_losses) else []

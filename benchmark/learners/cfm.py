@@ -19,7 +19,23 @@ from typing import Any
 
 import numpy as np
 
-from methods._calibration import KRAUSS_SPACE, CalibrationResult, ParamSpace, ParamSpec, Trial
+from benchmark.api import FitContext, Method, SumoModel
+from benchmark.env.make import make_sim
+from benchmark.learners.calibration import (
+    KRAUSS_SPACE,
+    CalibrationResult,
+    ParamSpace,
+    ParamSpec,
+    Trial,
+)
+from benchmark.vtypes import write_vtype_variant
+
+OSORIO_2019 = """@article{osorio2019efficient,
+  title   = {Efficient calibration of microscopic car-following models for large-scale stochastic network simulators},
+  author  = {Osorio, Carolina and Punzo, Vincenzo},
+  journal = {Transportation Research Part B: Methodological},
+  volume  = {119}, pages = {156--173}, year = {2019}
+}"""
 
 #: vType attributes always set in a trial: speedDev 0 so speedFactor applies exactly.
 FIXED = {"speedDev": 0.0}
@@ -86,9 +102,6 @@ def simulate(scenario: Any, step_length: float, horizon: float, seed: int,
              max_decel: float | None = None) -> tuple[dict[str, np.ndarray], int]:
     """One trial (runs in a worker process): Krauss with ``params`` drives; return the
     trajectory and the simulator steps spent."""
-    from benchmark.env.make import make_sim
-    from benchmark.experts import write_vtype_variant
-
     rf = write_vtype_variant(scenario, "trial", "Krauss", vtype_params(params, max_decel),
                              folder=Path(folder),
                              base=Path(base) if base else None)
@@ -180,3 +193,39 @@ def save_result(res: CalibrationResult, folder: Path) -> None:
 
 __all__ = ["krauss_space", "vtype_params", "simulate", "TrialRunner", "n_trials", "save_result",
            "ParamSpec", "os"]
+
+
+class KraussCalibration(Method):
+    """Base of the calibrated Krauss rows: search Krauss parameters (inside the task's
+    dynamics envelope) that minimise the position RMSE of trial runs; SUMO's Krauss then
+    drives with the best. A subclass implements :meth:`search`; ``Params`` must have
+    ``trials`` (0: from the budget) and ``workers`` (0: the harness's ``--workers``).
+    """
+
+    cite = OSORIO_2019
+    protocols = ("trajectory",)
+    smoke = {"trials": 3}
+
+    def search(self, space: ParamSpace, objective: TrialRunner, budget: int,
+               ctx: FitContext, workers: int) -> CalibrationResult:
+        """Spend ``budget`` trials of ``objective`` on ``space``; return the result."""
+        raise NotImplementedError
+
+    def fit(self, ctx: FitContext) -> None:
+        """Run the search on the task's Krauss space with its trial budget."""
+        space = krauss_space(ctx.task.step_length, ctx.task.dynamics)
+        self._max_decel = float(ctx.task.dynamics.decel)
+        budget = n_trials(ctx, self.params.trials)
+        workers = self.params.workers or ctx.n_workers
+        with TrialRunner(ctx, workers) as objective:
+            self.result = self.search(space, objective, budget, ctx, workers)
+            ctx.progress(1.0)
+        self.best = dict(self.result.best_params)
+
+    def save(self, folder: Path) -> None:
+        """Every trial and the best parameters."""
+        save_result(self.result, folder)
+
+    def policy(self) -> SumoModel:
+        """SUMO's Krauss with the best parameters found."""
+        return SumoModel("Krauss", vtype_params(self.best, self._max_decel))

@@ -30,7 +30,7 @@ stopped in about a third of their transitions; a generator whose sampled speeds 
 exactly 0 shows a census near 0 from the first iterations on.
 
 Inputs: observations are standardised with statistics of the demonstrations (frozen), actions
-scaled to [0, 1]. With window actions (``methods/_action.py``, the default) the discriminator and
+scaled to [0, 1]. With window actions (``benchmark/learners/action.py``, the default) the discriminator and
 ``log pi`` see the action clipped to the window, ``[0, 1]``: actions beyond it drive the same
 speed as the boundary, so they must look the same (else the raw value alone would give the
 policy away).
@@ -41,16 +41,25 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from pathlib import Path
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
 from torch import nn
 
-from methods import _npmlp
-from methods._learned import ExpertTransitions
-from methods._nets import adam, mlp
-from methods._ps_trpo import PSTRPO
+from benchmark.api import FitContext, Method
+from benchmark.learners import npmlp
+from benchmark.learners.action import action_space
+from benchmark.learners.learned import (
+    BetaSpeedPolicy,
+    ExpertTransitions,
+    fit_bc,
+    policy_actions,
+    policy_env,
+)
+from benchmark.learners.nets import BetaPolicy, adam, mlp
+from benchmark.learners.ps_trpo import PSTRPO, PSTRPOConfig
 
 #: A vehicle slower than this counts as stopped in the rollout census (SUMO's own threshold
 #: for a halting vehicle).
@@ -187,7 +196,7 @@ class AdversarialTrainer:
         n = len(ro)
         pol = self._batch(ro.obs, ro.actions, ro.next_obs, ro.terminated)
         # The numpy mirror has no second derivatives: a gradient penalty trains in torch.
-        if _npmlp.ENABLED and not self.cfg.grad_penalty:
+        if npmlp.ENABLED and not self.cfg.grad_penalty:
             disc_loss = self._train_discriminator_numpy(ro, pol)
         else:
             disc_loss = self._train_discriminator_torch(ro, pol)
@@ -200,7 +209,7 @@ class AdversarialTrainer:
                 "disc_accuracy_expert": acc_e, "disc_accuracy_policy": acc_p}
 
     def _train_discriminator_numpy(self, ro: Any, pol: tuple[torch.Tensor, ...]) -> float:
-        """The loop of :meth:`_train_discriminator_torch` in numpy (``methods._npmlp``): same
+        """The loop of :meth:`_train_discriminator_torch` in numpy (``benchmark.learners.npmlp``): same
         expert draws and permutations from ``self.rng``, same Adam; returns the mean loss.
 
         At batch 64 a torch step is almost all per-call overhead; the weights and the Adam
@@ -208,20 +217,20 @@ class AdversarialTrainer:
         """
         n = len(ro)
 
-        def draw_expert() -> _npmlp.DiscBatch:
+        def draw_expert() -> npmlp.DiscBatch:
             e = self.expert.sample(n, self.rng)
             return tuple(x.numpy() for x in  # type: ignore[return-value]
                          self._batch(e["obs"], e["act"], e["next_obs"], e["terminal"]))
 
-        pol_np: _npmlp.DiscBatch = tuple(x.numpy() for x in pol)  # type: ignore[assignment]
+        pol_np: npmlp.DiscBatch = tuple(x.numpy() for x in pol)  # type: ignore[assignment]
         kw: dict[str, Any] = {"epochs": self.cfg.disc_epochs, "batch_size": self.cfg.batch_size,
                               "rng": self.rng}
         # Exact types: a subclass may compute a different logit than the numpy mirror.
         if type(self.disc) is AIRLDiscriminator:
-            losses = _npmlp.train_discriminator_airl(self.disc.reward_net, self.disc.shaping_net,
+            losses = npmlp.train_discriminator_airl(self.disc.reward_net, self.disc.shaping_net,
                                                      self.disc.gamma, self.opt, pol_np, draw_expert, **kw)
         elif type(self.disc) is GAILDiscriminator:
-            losses = _npmlp.train_discriminator_gail(self.disc.net, self.opt, pol_np, draw_expert, **kw)
+            losses = npmlp.train_discriminator_gail(self.disc.net, self.opt, pol_np, draw_expert, **kw)
         else:  # another discriminator: autograd handles whatever it computes
             return self._train_discriminator_torch(ro, pol)
         return float(losses.mean()) if losses.size else float("nan")
@@ -338,8 +347,74 @@ class AdversarialTrainer:
 
 
 # ---------------------------------------------------------------------------------------------
-# What the MA-GAIL and PS-AIRL plugins share
+# What the MA-GAIL and PS-AIRL plugins share: their parameters, fit and base class
 # ---------------------------------------------------------------------------------------------
+
+ZHENG_2020 = """@inproceedings{zheng2020learning,
+  title     = {Learning to Simulate Vehicle Trajectories from Demonstrations},
+  author    = {Zheng, Guanjie and Liu, Hanyang and Xu, Kai and Li, Zhenhui},
+  booktitle = {IEEE 36th International Conference on Data Engineering (ICDE)},
+  pages     = {1822--1825},
+  year      = {2020}
+}"""
+
+ZHENG_2021 = """@inproceedings{zheng2021objective,
+  title     = {Objective-aware Traffic Simulation via Inverse Reinforcement Learning},
+  author    = {Zheng, Guanjie and Liu, Hanyang and Xu, Kai and Li, Zhenhui},
+  booktitle = {Proceedings of the Thirtieth International Joint Conference on Artificial Intelligence (IJCAI)},
+  pages     = {3771--3777},
+  year      = {2021}
+}"""
+
+
+@dataclass
+class AdversarialParams:
+    """Hyper-parameters of the adversarial learners (paper's table where it gives them)."""
+
+    update_period: int = 50
+    """Simulation steps per generator update (paper: 50)."""
+    disc_epochs: int = 5
+    """Discriminator epochs per update (paper: 5)."""
+    generator_epochs: int = 10
+    """Critic regression epochs per update (paper: generator update epochs 10)."""
+    batch_size: int = 64
+    """Minibatch size of discriminator and critic (paper: 64)."""
+    lr: float = 1e-3
+    """Adam learning rate of discriminator and critic (paper: 0.001)."""
+    hidden: tuple[int, ...] = (32, 32)
+    """Hidden widths of every network (paper: FC(32), FC(32), ReLU)."""
+    gamma: float = 0.99
+    """Discount factor."""
+    gae_lambda: float = 0.95
+    """GAE lambda."""
+    max_kl: float = 0.01
+    """TRPO trust-region size."""
+    bc_epochs: int = 5
+    """Behavioural-cloning warm start of the generator (our choice: the paper is silent; 0
+    switches it off)."""
+    train_steps: int = 0
+    """Simulation steps of adversarial training; 0 spends the profile's whole sim_steps budget."""
+    exit_value: str = "bootstrap"
+    """Value after a vehicle leaves the network, for the generator's advantages: "bootstrap"
+    (V of its last state, as if it kept driving) or "zero" (a true terminal). Bootstrap is the
+    default because the surrogate reward is learned: with "zero" a discriminator that wins
+    makes the per-step reward negative, so leaving the network early pays (the termination
+    bias of Kostrikov et al. 2019; see benchmark/learners/ps_trpo.py and NOTES.md)."""
+    action: str = "speed"
+    """Action parameterisation (benchmark/learners/action.py): "speed" (the next-step speed
+    itself, the paper's wording, clipped by the environment; default), "window" (a point of the
+    speeds the dynamics allow from the current one) or "accel" (an acceleration; a stopped
+    vehicle can hold exactly 0)."""
+    eval_mode: str = "mode"
+    """How the policy acts in evaluation: "mode" (most likely action), "mean" or "sample"."""
+    ent_coef: float = 0.0
+    """Entropy bonus in the generator's TRPO surrogate (0: the paper's plain TRPO)."""
+    max_concentration: float = 0.0
+    """Cap on the generator Beta's alpha + beta (benchmark/learners/nets.py, BetaActor); 0: no cap."""
+    disc_grad_penalty: float = 0.0
+    """Weight of an R1 gradient penalty on the discriminator's expert inputs (0: the paper's
+    plain discriminator). Trains the discriminator in torch (~2x slower); NOTES.md has its
+    measurements."""
 
 
 def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
@@ -349,10 +424,6 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
     then the adversarial loop for the run's simulator-step budget (``ctx.budget``; every step
     of the training simulation is charged to the run).
     """
-    from methods._action import action_space
-    from methods._learned import fit_bc, policy_actions, policy_env
-    from methods._ps_trpo import PSTRPOConfig
-
     p = method.params
     if p.exit_value not in ("bootstrap", "zero"):
         raise ValueError(f"exit_value must be 'bootstrap' or 'zero', got {p.exit_value!r}")
@@ -395,8 +466,6 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
 
 def save_adversarial(trainer: AdversarialTrainer, folder: Any) -> None:
     """Save generator, discriminator and the input standardisation."""
-    from pathlib import Path
-
     folder = Path(folder)
     window = trainer.algo.policy.speed_window
     torch.save({"policy": trainer.algo.policy.state_dict(),
@@ -408,3 +477,35 @@ def save_adversarial(trainer: AdversarialTrainer, folder: Any) -> None:
         torch.save({"reward_net": trainer.disc.reward_net.state_dict(),
                     "std_mean": trainer.std.mean, "std_std": trainer.std.std},
                    folder / "reward.pt")
+
+
+class AdversarialMethod(Method):
+    """Base of the adversarial plugins: a PS-TRPO generator against a discriminator of kind
+    :attr:`discriminator` ("gail" or "airl"), fitted by :func:`fit_adversarial`.
+
+    A subclass sets ``name``, ``description``, ``cite``, ``discriminator`` and, if it learns
+    a reward the protocols should use, overrides :meth:`learned_reward`.
+    """
+
+    discriminator: ClassVar[str] = ""
+    protocols = ("trajectory", "reward-recovery", "dynamics-transfer")
+    Params = AdversarialParams
+    smoke = {"bc_epochs": 1, "update_period": 10, "disc_epochs": 1, "generator_epochs": 1}
+
+    def fit(self, ctx: FitContext) -> None:
+        """Behavioural-cloning warm start, then the adversarial loop on the run's budget."""
+        self.trainer = fit_adversarial(self, ctx, self.discriminator)
+        self._seed = ctx.seed
+
+    def save(self, folder: Path) -> None:
+        """Generator, discriminator and input standardisation (``model.pt``, ``reward.pt``)."""
+        save_adversarial(self.trainer, folder)
+
+    def policy(self) -> BetaSpeedPolicy:
+        """The generator, acting by ``eval_mode``."""
+        return BetaSpeedPolicy(self.trainer.algo.policy, mode=self.params.eval_mode,
+                               seed=self._seed)
+
+    def warm_start(self) -> BetaPolicy:
+        """The generator: dynamics-transfer retraining starts from it."""
+        return self.trainer.algo.policy

@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from methods._action import WindowActionEnv, action_space
-from methods._nets import BetaPolicy, adam
+from benchmark.learners.action import WindowActionEnv, action_space
+from benchmark.learners.nets import BetaPolicy, adam
 
 
 class BetaSpeedPolicy:
@@ -92,7 +92,7 @@ def fit_bc(policy: BetaPolicy, obs: np.ndarray, actions: np.ndarray, *, epochs: 
 
 def new_speed_policy(obs_dim: int, v_max: float, *, action: str, dynamics: Any,
                      step_length: float, hidden: tuple[int, ...] = (32, 32)) -> BetaPolicy:
-    """A fresh Beta policy for the action parameterisation ``action`` (``methods._action``).
+    """A fresh Beta policy for the action parameterisation ``action`` (``benchmark.learners.action``).
 
     Args:
         obs_dim: Raw observation width.

@@ -261,7 +261,7 @@ class BetaActor(nn.Module):
         """Unit-interval action ``[N]``: the Beta mean if ``deterministic`` else a sample.
 
         Sampling here draws from torch's global RNG; the training collector instead samples with
-        its own numpy Generator (see ``methods._ps_trpo.collect``) so training is reproducible
+        its own numpy Generator (see ``benchmark.learners.ps_trpo.collect``) so training is reproducible
         independently of other torch consumers.
         """
         d = self.dist(obs)
@@ -312,7 +312,7 @@ class BetaPolicy(nn.Module):
         self.high = float(action_high)
         self.norm = RunningNorm(obs_dim)
         self.actor = BetaActor(obs_dim, hidden, max_concentration)
-        #: How an action becomes a speed when the policy drives (``methods._action``): None
+        #: How an action becomes a speed when the policy drives (``benchmark.learners.action``): None
         #: means the action is the speed itself. Set by whoever builds the policy; not part
         #: of the state dict (it is configuration, stored beside the weights).
         self.speed_window: Any = None

@@ -1,0 +1,128 @@
+"""Planning a sweep: the grid of tasks x methods x repetitions, each cell's derived seeds and
+configuration hash, and what the store already holds of it.
+
+* **Seeds** are derived from (base seed, purpose, task, repetition): the demonstration seed
+  is the task's, the evaluation seed depends on the repetition but never on the method.
+* **Resume**: a run whose stored manifest is ``finished`` with the same configuration hash
+  (task entry, profile, method, parameters, plugin file hash, evaluation version, code) is
+  planned as ``cached`` and skipped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+from benchmark.experts import expert_for
+from benchmark.plugins import get_plugin
+from benchmark.protocols import get_protocol
+from benchmark.run.spec import EVAL_VERSION, PlannedRun, RunSpec, SkippedCell, run_dir_for
+from benchmark.run.store import read_manifest
+from benchmark.seeding import PURPOSE_DEMO, PURPOSE_EVAL, PURPOSE_TRAIN, derive_seed
+from benchmark.versioning import hash_files, module_closure
+
+
+#: Protocols implemented so far; tasks of other protocols are listed but not run.
+def task_unavailable_reason(task: Any) -> str:
+    """Why a task cannot run now ("" if it can): an unknown protocol or expert, or missing
+    data (the NGSIM task without the NGSIM file, with the download instructions)."""
+    try:
+        get_protocol(task.protocol)
+        expert = expert_for(task)
+    except KeyError as exc:
+        return str(exc.args[0])
+    return expert.unavailable_reason(task)
+
+
+def run_code_hash(task: Any) -> str:
+    """Hash of the code a run of ``task`` depends on: the import closures of its protocol's
+    module and its expert's (:mod:`benchmark.versioning`). A trajectory task with a SUMO
+    expert does not depend on the reward code; a reward task depends on the learner code its
+    expert trains with."""
+    files = module_closure(get_protocol(task.protocol).module_file(),
+                           expert_for(task).module_file())
+    return hash_files(files)
+
+
+def config_hash(task: Any, profile: str, method: str, plugin_hash: str, params: dict[str, Any],
+                rep: int, seeds: dict[str, int]) -> str:
+    """Hash of everything that determines a run's result."""
+    key = {"task": task.config_hash(), "profile": profile, "method": method,
+           "plugin": plugin_hash, "params": params, "rep": rep, "seeds": seeds,
+           "eval": EVAL_VERSION, "code": run_code_hash(task)}
+    blob = json.dumps(key, sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[str] | None,
+         methods: list[str] | None, results: Path, n_workers: int = 1,
+         extra_plugins: list[str] | None = None,
+         max_reps: int | None = None,
+         wall_time_scale: float = 1.0) -> tuple[list[PlannedRun], list[SkippedCell]]:
+    """Expand the grid and mark what is cached.
+
+    Args:
+        registry: The task registry.
+        plugins: Discovered plugins (name -> PluginInfo).
+        profile: Profile name.
+        tasks: Task id globs (None: all).
+        methods: Method names (None: every available listed plugin).
+        results: Results root.
+        n_workers: Processes a method may use inside a run.
+        extra_plugins: External plugin specs (recorded in the reproduce command).
+        max_reps: Plan only repetitions ``0 .. max_reps - 1`` of each task (None: all the
+            profile's seeds). Seeds do not depend on it, so a later full plan reuses these
+            runs and adds the rest.
+        wall_time_scale: Multiplies every run's ``wall_time`` cap. The caps are budgets for
+            an idle reference machine (2 cores); on a slower or busier one (CI beside other
+            jobs) a larger factor keeps "timeout" meaning "hung", not "slower". Results do
+            not depend on it (runs are deterministic), so it is in no configuration hash.
+    """
+    selected = registry.select(tasks)
+    if methods:
+        infos = [get_plugin(m, plugins) for m in methods]
+    else:
+        infos = [p for p in plugins.values() if p.available and p.cls.listed]
+    runs: list[PlannedRun] = []
+    skipped: list[SkippedCell] = []
+    for task in selected:
+        why = task_unavailable_reason(task)
+        prof = task.profile(profile)
+        for info in infos:
+            cls = info.cls
+            if why:
+                skipped.append(SkippedCell(task.id, cls.name, why))
+                continue
+            if task.protocol not in cls.protocols:
+                skipped.append(SkippedCell(task.id, cls.name,
+                                           f"{cls.name} does not take part in {task.protocol}"))
+                continue
+            params = dataclasses.asdict(cls.make_params(profile=profile))
+            for rep in range(prof.seeds if max_reps is None else min(prof.seeds, max_reps)):
+                seeds = {
+                    "demo": derive_seed(registry.base_seed, PURPOSE_DEMO, task.id, 0),
+                    "train": derive_seed(registry.base_seed, PURPOSE_TRAIN, task.id, rep),
+                    "eval": derive_seed(registry.base_seed, PURPOSE_EVAL, task.id, rep),
+                }
+                h = config_hash(task, profile, cls.name, info.file_hash, params, rep, seeds)
+                rdir = run_dir_for(results, profile, task.id, cls.name, rep)
+                cmd = (f"python -m benchmark run --profile {profile} --tasks '{task.id}' "
+                       f"--methods '{cls.name}'"
+                       + "".join(f" --plugin '{p}'" for p in (extra_plugins or [])))
+                spec = RunSpec(task.id, profile, cls.name, info.source, info.file_hash, rep,
+                               seeds, params, h, str(rdir), str(registry.path),
+                               float(prof.wall_time) * float(wall_time_scale), n_workers, cmd)
+                man = read_manifest(rdir)
+                if man is None:
+                    state = "todo"
+                elif man.get("config_hash") != h:
+                    state = "stale"
+                elif man.get("status") == "finished":
+                    state = "cached"
+                else:
+                    state = "retry"
+                runs.append(PlannedRun(spec, state))
+    return runs, skipped

@@ -1,0 +1,261 @@
+"""The results store: one folder per run (``profile/task/method/repK``) with its manifest and
+metric rows, written atomically, failure records, the per-run ``flock`` locks that let
+several runners share one store, and iteration over what is stored.
+
+* **Atomic**: a run is written into a hidden temporary folder and renamed into place when
+  complete, so an interrupted run never looks finished.
+* **Locks**: a run's lock file is taken just before it starts and held until it is recorded;
+  the kernel drops the lock of a runner that dies however it dies.
+* **Failures** never replace a finished result of the same configuration.
+"""
+
+from __future__ import annotations
+
+import errno
+import fcntl
+import json
+import os
+import platform
+import shutil
+import time
+import uuid
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from benchmark.run.spec import RunSpec
+
+#: Columns of every run's metrics.parquet / metrics.csv.
+METRIC_COLUMNS = ["run_id", "task_id", "method", "rep", "seed", "metric", "value"]
+
+
+def read_manifest(run_dir: Path) -> dict[str, Any] | None:
+    """The manifest of a stored run, or None if there is none (or it is unreadable)."""
+    p = run_dir / "manifest.json"
+    try:
+        return json.loads(p.read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
+def iter_manifests(results: Path, profile: str | None = None) -> Iterable[tuple[Path, dict[str, Any]]]:
+    """Every stored run (folder, manifest), in sorted order."""
+    base = results / profile if profile else results
+    for man_path in sorted(base.rglob("manifest.json")):
+        if any(part.startswith(".") for part in man_path.relative_to(results).parts):
+            continue  # temporary or old folders
+        man = read_manifest(man_path.parent)
+        if man is not None:
+            yield man_path.parent, man
+
+
+def _json_safe(obj: Any) -> Any:
+    """``obj`` with NaN/inf floats as None (null): strict JSON has no NaN literal."""
+    if isinstance(obj, float):
+        return obj if obj == obj and obj not in (float("inf"), float("-inf")) else None
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_safe(v) for v in obj]
+    return obj
+
+
+def write_json(path: Path, obj: Any) -> None:
+    path.write_text(json.dumps(_json_safe(obj), indent=1, sort_keys=True, default=str,
+                               allow_nan=False) + "\n")
+
+
+def write_metrics(folder: Path, rows: list[dict[str, Any]]) -> None:
+    """Write a run's metric rows (parquet and CSV) into ``folder``."""
+
+    df = pd.DataFrame(rows, columns=METRIC_COLUMNS)
+    df.to_parquet(folder / "metrics.parquet", index=False)
+    df.to_csv(folder / "metrics.csv", index=False)
+
+
+def store_run(tmp: Path, final: Path, rows: list[dict[str, Any]], manifest: dict[str, Any]) -> None:
+    """Write metric rows and the manifest (last), then move the folder into place."""
+    write_metrics(tmp, rows)
+    write_json(tmp / "manifest.json", manifest)
+    for f in (tmp / "manifest.json", tmp / "metrics.parquet"):
+        with open(f, "rb") as fh:
+            os.fsync(fh.fileno())
+    old = None
+    if final.exists():
+        old = final.parent / f".{final.name}.old-{uuid.uuid4().hex[:8]}"
+        os.replace(final, old)
+    os.replace(tmp, final)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def is_disk_full(exc: BaseException) -> bool:
+    if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return True
+    # pyarrow and some C libraries raise OSError without errno, with the C message.
+    return isinstance(exc, OSError) and os.strerror(errno.ENOSPC) in str(exc)
+
+
+def disk_full_message(exc: BaseException, where: Path) -> str:
+    """The recorded error of a run that could not write its files."""
+    name = getattr(exc, "filename", None)
+    target = Path(name) if name and ".tmp-" not in str(name) else where
+    return (f"disk full ({os.strerror(errno.ENOSPC)}) while writing {target}; free space on "
+            f"that filesystem and rerun: this run will be retried")
+
+
+def record_failure(spec: RunSpec, manifest: dict[str, Any]) -> dict[str, Any]:
+    """Store a failed (or timed-out) run's manifest with no metric rows, atomically.
+
+    A finished run of the same configuration already in place is kept (and returned): a
+    failure never replaces a good result.
+
+    Raises:
+        OSError: if the record cannot be written (e.g. the disk is still full).
+    """
+    final = Path(spec.run_dir)
+    have = read_manifest(final)
+    if have and have.get("config_hash") == spec.config_hash and have.get("status") == "finished":
+        return have
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = final.parent / f".{final.name}.tmp-{uuid.uuid4().hex[:8]}"
+    try:
+        tmp.mkdir()
+        store_run(tmp, final, [], manifest)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return manifest
+
+
+def record_failure_or_note(spec: RunSpec, manifest: dict[str, Any]) -> dict[str, Any]:
+    """Store a run's failure record; returns the failure manifest, with a note when it could
+    not be written or a finished result of the same configuration was kept instead."""
+    try:
+        kept = record_failure(spec, manifest)
+    except BaseException as exc:
+        why = "the disk is still full" if is_disk_full(exc) else f"{type(exc).__name__}: {exc}"
+        manifest["error"] += f" [this failure could not be recorded in {spec.run_dir} either: {why}]"
+        manifest["stored"] = False
+        return manifest
+    if kept is not manifest:
+        manifest["error"] += " [the finished result of the same configuration was kept]"
+        manifest["stored"] = False
+    return manifest
+
+
+def record_crash(spec: RunSpec, reason: str, *, status: str = "failed",
+                 wall_time: float | None = None, max_rss_mb: float | None = None,
+                 ) -> dict[str, Any]:
+    """Record a run whose worker died or was killed (it could not record itself).
+
+    Both backends' dead workers are recorded here, so a crash looks the same locally and on
+    Ray. A finished run of the same configuration in place is kept. The dead worker's
+    temporary folder is removed (the caller holds the run's lock, so no live worker owns it).
+
+    Returns:
+        The manifest now in place (or the one that could not be written, with a note).
+    """
+    final = Path(spec.run_dir)
+    for leftover in final.parent.glob(f".{final.name}.tmp-*"):
+        shutil.rmtree(leftover, ignore_errors=True)
+    manifest: dict[str, Any] = {
+        "run_id": spec.run_id, "config_hash": spec.config_hash, "task_id": spec.task_id,
+        "profile": spec.profile, "method": spec.method, "rep": spec.rep, "seeds": spec.seeds,
+        "params": spec.params, "status": status, "error": reason, "failed_in": "worker",
+        "command": spec.command,
+        "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+    if wall_time is not None:
+        manifest["wall_time"] = wall_time
+    if max_rss_mb is not None:
+        manifest["max_rss_mb"] = max_rss_mb
+    try:
+        # A worker that stored its run and died before reporting it left a finished run in
+        # place: that one is the result.
+        return record_failure(spec, manifest)
+    except BaseException as exc:
+        why = "the disk is full" if is_disk_full(exc) else f"{type(exc).__name__}: {exc}"
+        manifest["error"] += f" [this failure could not be recorded in {spec.run_dir}: {why}]"
+        manifest["stored"] = False
+        return manifest
+
+
+def lock_path(run_dir: Path) -> Path:
+    """The lock file of a run: ``.repK.lock`` beside its folder."""
+    return run_dir.parent / f".{run_dir.name}.lock"
+
+
+def take_lock(run_dir: Path) -> Any:
+    """Take the run's lock without blocking; None if another runner holds it.
+
+    The lock is an ``flock`` on the lock file, so the kernel releases it when its holder dies
+    however it dies (SIGKILL included): a stale lock file on disk never blocks anything.
+    """
+    run_dir.parent.mkdir(parents=True, exist_ok=True)
+    # "a+": opening must not truncate the holder's note before we know we hold the lock.
+    fh = open(lock_path(run_dir), "a+")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.close()
+        return None
+    try:
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"pid {os.getpid()} on {platform.node()} since "
+                 f"{time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}\n")
+        fh.flush()
+    except OSError:  # the note is for people; the lock itself is what counts
+        pass
+    return fh
+
+
+def lock_holder(run_dir: Path) -> str:
+    """Who holds a run's lock, as its holder noted it (e.g. ``pid 123 on host since ...``)."""
+    try:
+        return lock_path(run_dir).read_text().strip() or "unknown"
+    except OSError:
+        return "unknown"
+
+
+def _is_free(run_dir: Path) -> Any:
+    """The run's lock if nobody holds it (the caller closes it), else None."""
+    try:
+        return take_lock(run_dir)
+    except OSError:
+        return None
+
+
+def clean_orphans(results: Path) -> int:
+    """Remove temporary folders left by interrupted runs (never a finished run).
+
+    A temporary folder whose run is locked belongs to a runner that is alive and still
+    writing it (a concurrent runner on the same results folder), so it is left alone.
+    """
+    n = 0
+    if not results.is_dir():
+        return 0
+    for pattern in (".rep*.tmp-*", ".rep*.old-*"):
+        for p in results.rglob(pattern):
+            if not p.is_dir():
+                continue
+            run_dir = p.parent / p.name[1:].split(".", 1)[0]
+            lock = _is_free(run_dir)
+            if lock is None:
+                continue
+            try:
+                shutil.rmtree(p, ignore_errors=True)
+                n += 1
+            finally:
+                lock.close()
+    return n
+
+
+def manifest_bytes(run_dir: Path) -> bytes | None:
+    try:
+        return (run_dir / "manifest.json").read_bytes()
+    except OSError:
+        return None

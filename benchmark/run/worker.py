@@ -1,0 +1,350 @@
+"""Inside a worker process: execute one run (scenario, demonstrations, fit, save, evaluate,
+store) under its wall-time budget, and record every failure with the stage it stopped in.
+
+One simulation per process: every run executes in a fresh worker (see
+:mod:`benchmark.run.backends`), so libsumo's global state, memory and a crash stay inside it.
+A run over its budget is stopped by SIGALRM here (and killed by the backend if it is stuck in
+native code) and recorded as ``timeout``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shutil
+import signal
+import subprocess
+import threading
+import time
+import traceback
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from benchmark import __version__
+from benchmark import sumo as _sumo
+from benchmark.api import FitContext
+from benchmark.experts import expert_for
+from benchmark.plugins import load_file, load_spec
+from benchmark.protocols import ProtocolRun, get_protocol
+from benchmark.run.paths import REPO_ROOT
+from benchmark.run.plan import run_code_hash
+from benchmark.run.procinfo import ChildMemory, memory_fields
+from benchmark.run.spec import EVAL_VERSION, RunSpec
+from benchmark.run.store import (
+    disk_full_message,
+    is_disk_full,
+    record_failure_or_note,
+    store_run,
+)
+from benchmark.scenario import build
+from benchmark.tasks import load_tasks
+
+
+class RunTimeout(BaseException):
+    """A run exceeded its wall-time budget.
+
+    A BaseException (like KeyboardInterrupt), so a plugin's ``except Exception`` (e.g. around
+    one calibration trial) cannot swallow it and let the run go on past its budget.
+    """
+
+
+class ScenarioLoadError(RuntimeError):
+    """SUMO cannot load a scenario's network; the message names the file and SUMO's error."""
+
+
+def _versions() -> dict[str, str]:
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": platform.python_version(), "learnsim-bench": __version__}
+    for pkg in ("numpy", "torch", "eclipse-sumo", "libsumo", "gymnasium", "pettingzoo",
+                "stable-baselines3", "sb3-contrib", "scikit-learn", "pandas", "pyarrow"):
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def git_commit() -> str:
+    """The repository's HEAD commit (with ``+dirty`` if uncommitted changes), or "unknown"."""
+    # GIT_OPTIONAL_LOCKS=0: `git status` must never take the index lock, or a worker killed
+    # mid-call would leave .git/index.lock behind and block the user's next commit.
+    env = {**os.environ, "GIT_OPTIONAL_LOCKS": "0"}
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True,
+                              text=True, timeout=5, env=env).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=REPO_ROOT, capture_output=True, text=True, timeout=5,
+                               env=env).stdout
+        return (head or "unknown") + ("+dirty" if dirty.strip() else "")
+    except Exception:
+        return "unknown"
+
+
+def _alarm(signum: int, frame: Any) -> None:
+    raise RunTimeout("wall-time budget exceeded")
+
+
+def network_problem(net_file: Path) -> str | None:
+    """Why SUMO cannot load a network file, in SUMO's own words, or None if it loads.
+
+    Runs the ``sumo`` binary on the network alone (a fraction of a second); libsumo only says
+    "Process Error" and sumolib's parser errors name no file for a well-formed but invalid net.
+
+    Returns:
+        SUMO's error lines joined into one, or None if the network loads (or SUMO's binary is
+        missing, in which case nothing can be said).
+    """
+    net_file = Path(net_file)
+    if not net_file.is_file():
+        return "the file does not exist"
+    try:
+        cmd = [_sumo.tool("sumo"), "--net-file", str(net_file), "--end", "0",
+               "--no-step-log", "true", "--duration-log.disable", "true"]
+        env = {**os.environ, "SUMO_HOME": str(_sumo.sumo_home())}
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env)
+    except (OSError, subprocess.SubprocessError, RuntimeError):
+        return None
+    if proc.returncode == 0:
+        return None
+    errors: list[str] = []
+    for line in (proc.stderr + "\n" + proc.stdout).splitlines():
+        text = line.strip()
+        if line.startswith("Error:"):
+            errors.append(text)
+        elif errors and line.startswith(" ") and text:  # continuation of the last error
+            errors[-1] += " " + text
+    if not errors:
+        return f"sumo exited with code {proc.returncode}"
+    more = f" (and {len(errors) - 3} more errors)" if len(errors) > 3 else ""
+    return " ".join(errors[:3]) + more
+
+
+def _explain(exc: BaseException, stage: str, scenario: Any) -> BaseException:
+    """A clearer exception for a failed run, chained to the original, or ``exc`` itself."""
+    if scenario is not None and stage in ("demonstrations", "fit", "evaluate"):
+        problem = network_problem(scenario.net_file)
+        if problem:
+            return _chain(ScenarioLoadError(
+                f"SUMO cannot load the network {scenario.net_file}: {problem} The scenario "
+                f"build is damaged: rebuild it with `python -m benchmark scenarios "
+                f"{scenario.id} --build --force`"), exc)
+    if stage == "demonstrations" and type(exc).__name__ == "DemonstrationError":
+        return _chain(type(exc)(
+            f"{exc} [the task's cached demonstrations are invalid: delete that folder and "
+            f"rerun, they are recorded again]"), exc)
+    return exc
+
+
+def _chain(new: BaseException, cause: BaseException) -> BaseException:
+    new.__cause__ = cause
+    new.__traceback__ = cause.__traceback__
+    return new
+
+
+@dataclass
+class _Progress:
+    """What a run has reached, for failure messages (``failed_in``)."""
+
+    stage: str = "setup"
+    scenario: Any = None
+
+
+def execute(spec: RunSpec) -> dict[str, Any]:
+    """Run one grid cell and store it atomically; never raises (failures are recorded).
+
+    The manifest records, besides the result, ``failed_in`` (the stage a failed run stopped
+    in: setup, scenario, demonstrations, fit, save, evaluate or store) and the run's memory:
+    ``max_rss_mb`` (this worker's peak), ``max_rss_children_mb`` (the largest peak of a
+    subprocess it started), ``max_rss_total_mb`` (worker and subprocesses together, sampled).
+
+    Returns:
+        The manifest written (or, if even that failed, the one that could not be written,
+        with the reason in ``error``).
+    """
+    final = Path(spec.run_dir)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = final.parent / f".{final.name}.tmp-{uuid.uuid4().hex[:8]}"
+    t_start = time.time()
+    manifest: dict[str, Any] = {
+        "run_id": spec.run_id, "config_hash": spec.config_hash, "task_id": spec.task_id,
+        "profile": spec.profile, "method": spec.method, "rep": spec.rep, "seeds": spec.seeds,
+        "params": spec.params, "plugin": {"source": spec.plugin_source, "sha256": spec.plugin_hash},
+        "git_commit": git_commit(), "versions": _versions(), "host": platform.node(),
+        "platform": platform.platform(), "command": spec.command, "eval_version": EVAL_VERSION,
+        "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t_start)),
+        "worker_pid": os.getpid(),
+        # The cap this run had (the profile's wall_time times --wall-time-scale).
+        "wall_time_cap": spec.wall_time,
+        "status": "running",
+    }
+    rows: list[dict[str, Any]] = []
+    progress = _Progress()
+    memory = ChildMemory()
+    memory.start()
+    # SIGALRM can only be handled in the main thread (it is, in local and Ray workers); in
+    # any other thread the backend's hard deadline is the only limit.
+    use_alarm = spec.wall_time > 0 and threading.current_thread() is threading.main_thread()
+    previous_handler = signal.getsignal(signal.SIGALRM) if use_alarm else None
+    if use_alarm:
+        signal.signal(signal.SIGALRM, _alarm)
+        signal.setitimer(signal.ITIMER_REAL, spec.wall_time)
+    diag = None
+    try:
+        try:
+            tmp.mkdir()
+            (tmp / "artifacts").mkdir()
+            diag = open(tmp / "diagnostics.jsonl", "w")
+            rows = _run(spec, tmp, manifest, diag, progress)
+        finally:
+            # Disarmed before the handlers below, so that explaining a failure (which may
+            # run SUMO once) can never be cut short by the alarm and escape as a timeout.
+            if use_alarm:
+                signal.setitimer(signal.ITIMER_REAL, 0)
+    except RunTimeout as exc:
+        manifest.update({"status": "timeout", "error": f"{exc} ({spec.wall_time:g} s)",
+                         "failed_in": progress.stage, "traceback": traceback.format_exc()})
+    except BaseException as exc:  # recorded, never propagated: the sweep goes on
+        if is_disk_full(exc):
+            error, tb = disk_full_message(exc, final), traceback.format_exc()
+        else:
+            clear = _explain(exc, progress.stage, progress.scenario)
+            error = f"{type(clear).__name__}: {clear}"
+            tb = "".join(traceback.format_exception(clear))
+        manifest.pop("metrics", None)
+        manifest.update({"status": "failed", "error": error, "failed_in": progress.stage,
+                         "traceback": tb})
+    finally:
+        if use_alarm:
+            signal.signal(signal.SIGALRM, previous_handler)
+        if diag is not None:
+            try:
+                diag.close()
+            except OSError:  # a full disk fails the flush; the run has failed already
+                pass
+        memory.stop()
+    manifest["wall_time"] = time.time() - t_start
+    manifest["finished"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    manifest.update(memory_fields(memory))
+    if manifest["status"] == "failed" and manifest.get("error", "").startswith("disk full"):
+        # Nothing of the run may be kept: free its space so the failure record fits.
+        shutil.rmtree(tmp, ignore_errors=True)
+        return record_failure_or_note(spec, manifest)
+    try:
+        store_run(tmp, final, rows, manifest)
+    except BaseException as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        error = (disk_full_message(exc, final) if is_disk_full(exc)
+                 else f"could not store results: {type(exc).__name__}: {exc}")
+        manifest.pop("metrics", None)  # nothing of the result was kept
+        manifest.update({"status": "failed", "error": error, "failed_in": "store",
+                         "traceback": traceback.format_exc()})
+        return record_failure_or_note(spec, manifest)
+    return manifest
+
+
+def _run(spec: RunSpec, tmp: Path, manifest: dict[str, Any], diag: Any,
+         progress: _Progress) -> list[dict[str, Any]]:
+    """The stages of one run, inside ``tmp``; updates ``manifest``, returns the metric rows."""
+    registry = load_tasks(spec.tasks_path)
+    task = registry.get(spec.task_id)
+    prof = task.profile(spec.profile)
+    manifest["task"] = task.model_dump(mode="json")
+    manifest["task_config_hash"] = task.config_hash()
+    manifest["code_hash"] = run_code_hash(task)
+    manifest["resolved_profile"] = prof.model_dump(mode="json")
+    manifest["sumo_version"] = _sumo.sumo_version()
+    info = (load_file(Path(spec.plugin_source)) if spec.plugin_source.endswith(".py")
+            else load_spec(spec.plugin_source))
+    if not info.available:
+        raise RuntimeError(f"plugin {spec.method} is unavailable: {info.error}")
+    progress.stage = "scenario"
+    scenario = build(task.dataset)
+    progress.scenario = scenario
+    manifest["scenario"] = {"key": scenario.key, "files": scenario.file_hashes(),
+                            **scenario.summary}
+    progress.stage = "demonstrations"
+    expert = expert_for(task)
+    demos = expert.demonstrations(task, prof.horizon, spec.seeds["demo"], scenario=scenario)
+    manifest["demonstrations"] = {"rows": demos.n_rows, "source": demos.source,
+                                  "sha256": demos.meta.get("arrays_sha256")}
+    expert_policy = None
+    built = expert.policy(task, prof.horizon, spec.seeds["demo"], scenario=scenario)
+    if built is not None:  # a learned expert (reward-optimal): the Expert row drives with it
+        expert_policy, manifest["expert"] = built
+    progress.stage = "fit"
+    cls = info.cls
+    method = cls(cls.Params(**spec.params))
+
+    def log(row: dict[str, Any]) -> None:
+        diag.write(json.dumps(row, default=float) + "\n")
+        diag.flush()
+
+    ctx = FitContext(task=task, profile_name=spec.profile, profile=prof, scenario=scenario,
+                     demos=demos, expert_route_file=expert.route_file(task, scenario),
+                     seed=spec.seeds["train"], workdir=tmp / "artifacts",
+                     n_workers=spec.n_workers, log=log, expert_policy=expert_policy)
+    # Methods draw from their own seeded generators; global seeds make stray library
+    # randomness reproducible too.
+    np.random.seed(spec.seeds["train"] % (2**32))
+    torch.manual_seed(spec.seeds["train"])
+    torch.set_num_threads(1)
+    t0 = time.perf_counter()
+    method.fit(ctx)
+    fit_time = time.perf_counter() - t0
+    progress.stage = "save"
+    method.save(tmp / "artifacts")
+    progress.stage = "evaluate"
+    pol = method.policy()
+    t1 = time.perf_counter()
+    evaluation = get_protocol(task.protocol).evaluate(
+        ProtocolRun(task, prof, method, pol, ctx, spec.seeds["eval"], scenario, tmp))
+    by_label = evaluation.rows
+    eval_info = {"eval_time": time.perf_counter() - t1, "sim_steps_eval": evaluation.sim_steps,
+                 **evaluation.info}
+    progress.stage = "store"
+    # Wall time stays in the manifest, not in the metric rows: rows are deterministic.
+    # A run may report several rows (dynamics transfer: "<method>" and "<method> (D)").
+    rows = [{"run_id": spec.run_id, "task_id": spec.task_id, "method": label,
+             "rep": spec.rep, "seed": spec.seeds["eval"], "metric": name,
+             "value": float(value)}
+            for label, metrics in by_label.items() for name, value in metrics.items()]
+    main_metrics = by_label.get(spec.method) or next(iter(by_label.values()), {})
+    manifest.update({
+        "status": "finished", "metrics": main_metrics,
+        "metrics_by_row": by_label if len(by_label) > 1 else None, "fit_time": fit_time,
+        "sim_steps_train": ctx.sim_steps_used,
+        "sim_steps": ctx.sim_steps_used + eval_info["sim_steps_eval"], **eval_info,
+    })
+    return rows
+
+
+def prepare_task(tasks_path: str, task_id: str, profile: str, demo_seed: int) -> str:
+    """Build a task's shared data (runs in a worker process): the scenario, the expert
+    demonstrations at the profile's horizon and, for reward protocols, the learned expert.
+
+    Returns:
+        "" on success, else the error (the runs will hit it again and record it).
+    """
+    try:
+        task = load_tasks(tasks_path).get(task_id)
+        # One torch thread, as in the runs: a learned expert's training (PS-TRPO, 32x32
+        # networks) is all small ops, where extra intra-op threads only contend with the other
+        # workers, and torch's float results depend on the thread count (measured: the same
+        # ci expert scored -0.138 with 1 thread, -0.118 with 2), so the cached expert would
+        # depend on the core count.
+        torch.set_num_threads(1)
+        prof = task.profile(profile)
+        scenario = build(task.dataset)
+        expert = expert_for(task)
+        expert.demonstrations(task, prof.horizon, demo_seed, scenario=scenario)
+        expert.policy(task, prof.horizon, demo_seed, scenario=scenario)
+        return ""
+    except BaseException as exc:  # the runs record it with their own context
+        return f"{type(exc).__name__}: {exc}"
