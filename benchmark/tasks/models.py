@@ -1,24 +1,13 @@
-"""The task registry: ``tasks.yaml`` parsed into frozen, strictly validated models.
+"""The task models: what one task is, validated as strictly as code, and the registry of them.
 
 A *task* fixes everything about an experiment except the method: the scenario (dataset), the
 protocol (what is learned and how it is scored), the expert that produces the demonstrations,
 the vehicle dynamics, the metrics, and per-profile budgets (``smoke``, ``ci``, ``paper``).
-Tasks are data, so they are validated as strictly as code: unknown keys, wrong types and
-unknown names are errors, and every error names the file, the 1-based line and the dotted
-field path, plus a "did you mean" suggestion where one exists::
-
-    tasks.yaml:12: tasks.hz1/trajectory-v0.profiles.ci.horizn: unknown key 'horizn'; did you mean 'horizon'?
-
-How the file is read:
-
-* YAML is *composed* to a node graph (not loaded), so every mapping key and value keeps its
-  line; duplicate keys, which PyYAML would silently collapse to the last one, are errors that
-  name both lines.
-* ``defaults`` is merged under every task: task keys win, nested mappings are merged key by
-  key, anything else (lists included) is replaced as a whole. The origin of every merged
-  value is remembered, so an error in an inherited value points at ``defaults`` in the file.
-* Each merged task is validated by :class:`Task` (pydantic, ``strict``, ``extra="forbid"``),
-  and the pydantic error ``loc`` is mapped back to the node it came from.
+Unknown keys, wrong types and unknown names are errors (pydantic, ``strict``,
+``extra="forbid"``); a model-level check raises with :func:`_fail`, which carries the field
+below the model where the problem is, so the loader (:mod:`benchmark.tasks.loader`) can name
+its line. The errors (:class:`TaskConfigError`, :class:`TaskLookupError`) and their "did you
+mean" messages are defined here too, and shared with the loader.
 
 Importing this module reads no file and imports neither SUMO nor torch nor pandas, so task
 validation works on any machine (the CLI's ``list`` and ``validate`` rely on that).
@@ -31,23 +20,19 @@ import fnmatch
 import hashlib
 import json
 import math
-import os
 import re
-import types
 import typing
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Union
+from typing import Annotated, Any
 
-import yaml
 from pydantic import (
     AfterValidator,
     BaseModel,
     ConfigDict,
     Field,
     PrivateAttr,
-    ValidationError,
     model_validator,
 )
 from pydantic_core import PydanticCustomError
@@ -59,7 +44,6 @@ from benchmark.datasets import DATASETS
 from benchmark.metric_registry import METRICS
 
 __all__ = [
-    "DEFAULT_TASKS_PATH",
     "EXPERTS",
     "EXTRA_DATASETS",
     "NGSIM_DATASETS",
@@ -78,11 +62,7 @@ __all__ = [
     "TaskLookupError",
     "TaskRegistry",
     "known_datasets",
-    "load_tasks",
 ]
-
-#: The registry file shipped at the repository root.
-DEFAULT_TASKS_PATH: Path = Path(__file__).resolve().parent.parent / "tasks.yaml"
 
 #: ``schema_version`` values this code reads. Bump together with a migration note when the
 #: format changes incompatibly, so an old harness refuses a new file instead of misreading it.
@@ -253,6 +233,14 @@ def _describe(value: Any) -> str:
     if isinstance(value, float):
         return f"number {value!r}"
     return f"{type(value).__name__} {value!r}"
+
+
+def _display_path(path: Path) -> str:
+    """The path as shown in errors: relative to the working directory when inside it."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except (ValueError, OSError):
+        return str(path)
 
 
 def _fail(message: str, *subloc: str | int) -> typing.NoReturn:
@@ -645,394 +633,3 @@ class TaskRegistry:
         close = _close(pattern, candidates)
         hint = f"; did you mean {_quote_alternatives(close)}?" if close else ";"
         return f"no task matches {pattern!r}{hint} Valid tasks: {', '.join(self.tasks)}"
-
-
-# --------------------------------------------------------------------------------------
-# Loading
-# --------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class _Origin:
-    """Where a value of the (merged) configuration was written.
-
-    Attributes:
-        display: Dotted path in the file, e.g. ``defaults.profiles.ci``.
-        line: 1-based line where the value starts.
-        key_line: 1-based line of the key that names the value.
-    """
-
-    display: str
-    line: int
-    key_line: int
-
-
-_Loc = tuple[str | int, ...]
-_MISSING: Any = object()
-
-
-def _join(display: str, part: str | int) -> str:
-    if isinstance(part, int):
-        return f"{display}[{part}]"
-    return f"{display}.{part}" if display else part
-
-
-def _display_path(path: Path) -> str:
-    """The path as shown in errors: relative to the working directory when inside it."""
-    try:
-        return str(path.resolve().relative_to(Path.cwd().resolve()))
-    except (ValueError, OSError):
-        return str(path)
-
-
-def _line_of_offset(text: str, offset: int) -> int:
-    return text.count("\n", 0, offset) + 1
-
-
-class _Loader:
-    """Reads one task file; holds what error messages need (file name, line origins)."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self.file = _display_path(path)
-        self.origins: dict[_Loc, _Origin] = {}
-
-    def error(
-        self, message: str, line: int | None, field: str | None = None,
-        column: int | None = None,
-    ) -> TaskConfigError:
-        return TaskConfigError(message, self.file, line, field or None, column)
-
-    # ---- YAML -------------------------------------------------------------------------
-
-    def read_text(self) -> str:
-        try:
-            raw = self.path.read_bytes()
-        except OSError as exc:
-            raise self.error(f"cannot read task file: {exc.strerror or exc}", None) from None
-        try:
-            return raw.decode("utf-8")
-        except UnicodeDecodeError as exc:
-            line = raw.count(b"\n", 0, exc.start) + 1
-            raise self.error(f"not valid UTF-8 ({exc.reason})", line) from None
-
-    def compose(self, text: str) -> Any:
-        """Parse YAML into plain data, recording the origin of every key and value."""
-        # The pure-Python loader, not CSafeLoader: its error messages are the same on every
-        # machine, and the file is small.
-        loader = yaml.SafeLoader(text)
-        try:
-            root = loader.get_single_node()
-            if root is None:
-                raise self.error("the file is empty; it needs schema_version, base_seed, "
-                                 "defaults and tasks", 1)
-            return self._build(loader, root, (), "", root.start_mark.line + 1, frozenset())
-        except yaml.MarkedYAMLError as exc:
-            raise self._yaml_error(exc) from None
-        except yaml.reader.ReaderError as exc:
-            raise self.error(
-                f"malformed YAML: {exc.reason} (character {exc.character!r})",
-                _line_of_offset(text, exc.position),
-            ) from None
-        except yaml.YAMLError as exc:
-            raise self.error(f"malformed YAML: {exc}", None) from None
-        finally:
-            loader.dispose()
-
-    def _yaml_error(self, exc: yaml.MarkedYAMLError) -> TaskConfigError:
-        mark = exc.problem_mark or exc.context_mark
-        message = f"malformed YAML: {exc.problem or exc.context or 'syntax error'}"
-        if exc.context and exc.problem:
-            context = exc.context
-            cm = exc.context_mark
-            # Name where the construct started, unless that is where the problem is.
-            if cm is not None and (
-                mark is None or (cm.line, cm.column) != (mark.line, mark.column)
-            ):
-                context += f" that started at line {cm.line + 1}, column {cm.column + 1}"
-            message += f" ({context})"
-        if mark is None:
-            return self.error(message, None)
-        return self.error(message, mark.line + 1, column=mark.column + 1)
-
-    def _build(
-        self, loader: yaml.SafeLoader, node: yaml.Node, path: _Loc, display: str,
-        key_line: int, ancestors: frozenset[int],
-    ) -> Any:
-        line = node.start_mark.line + 1
-        self.origins[path] = _Origin(display, line, key_line)
-        if id(node) in ancestors:
-            raise self.error("recursive YAML alias", line, display)
-        inner = ancestors | {id(node)}
-        if isinstance(node, yaml.ScalarNode):
-            return loader.construct_object(node, deep=True)
-        if isinstance(node, yaml.SequenceNode):
-            return [
-                self._build(loader, child, (*path, i), _join(display, i),
-                            child.start_mark.line + 1, inner)
-                for i, child in enumerate(node.value)
-            ]
-        assert isinstance(node, yaml.MappingNode)
-        result: dict[str, Any] = {}
-        first_line: dict[str, int] = {}
-        for key_node, value_node in node.value:
-            kline = key_node.start_mark.line + 1
-            if key_node.tag == "tag:yaml.org,2002:merge":
-                # '<<' would hide where a value came from; sharing is what defaults is for.
-                raise self.error("YAML merge keys ('<<') are not supported; put shared "
-                                 "settings under 'defaults'", kline, display)
-            key = (loader.construct_object(key_node, deep=True)
-                   if isinstance(key_node, yaml.ScalarNode) else _MISSING)
-            if not isinstance(key, str):
-                shown = "a mapping or list" if key is _MISSING else _describe(key)
-                raise self.error(f"mapping keys must be strings, got {shown}; quote the key",
-                                 kline, display)
-            if key in result:
-                what = "task id" if path == ("tasks",) else "key"
-                raise self.error(
-                    f"duplicate {what} {key!r} (first defined at line {first_line[key]})",
-                    kline, _join(display, key),
-                )
-            first_line[key] = kline
-            result[key] = self._build(loader, value_node, (*path, key), _join(display, key),
-                                      kline, inner)
-        return result
-
-    # ---- validation -------------------------------------------------------------------
-
-    def validation_error(
-        self, exc: ValidationError, origins: dict[_Loc, _Origin], model: type[BaseModel],
-    ) -> TaskConfigError:
-        """Map pydantic's errors to one: the first in file order, "missing" ones last.
-
-        A mistyped key yields both "unknown key 'horizn'" and "missing 'horizon'"; the
-        unknown key is the cause and the one that says what to fix, so it wins.
-        """
-        ranked = [
-            (err["type"] == "missing", self._translate(err, origins, model))
-            for err in exc.errors()
-        ]
-        return min(ranked, key=lambda r: (r[0], r[1].line or 0))[1]
-
-    def _translate(
-        self, err: Any, origins: dict[_Loc, _Origin], model: type[BaseModel],
-    ) -> TaskConfigError:
-        loc: _Loc = tuple(err["loc"])
-        etype: str = err["type"]
-        ctx: dict[str, Any] = err.get("ctx") or {}
-        if "[key]" in loc:  # a dict key failed validation (an unknown profile name)
-            loc = loc[: loc.index("[key]")]
-        if etype == "task_config":
-            loc = (*loc, *ctx.get("subloc", ()))
-        n = len(loc)
-        while loc[:n] not in origins:
-            n -= 1
-        origin = origins[loc[:n]]
-        display = origin.display
-        for part in loc[n:]:
-            display = _join(display, part)
-        # The key's line, not the value's: for a block mapping or list the value starts on
-        # the next line, while "profiles: missing 'paper'" belongs on the "profiles:" line.
-        # For a missing key, this is the line of the mapping that lacks it.
-        return self.error(self._message(err, loc, model), origin.key_line, display)
-
-    @staticmethod
-    def _message(err: Any, loc: _Loc, model: type[BaseModel]) -> str:
-        etype: str = err["type"]
-        ctx: dict[str, Any] = err.get("ctx") or {}
-        value = err.get("input")
-        if etype == "task_config":
-            return str(ctx.get("msg", err["msg"]))
-        if etype == "extra_forbidden":
-            parent = _model_at(model, loc[:-1])
-            valid = _user_fields(parent) if parent is not None else []
-            return _unknown_key(str(loc[-1]), valid)
-        if etype == "missing":
-            # Defaults merge key by key at every depth, so either place can supply it.
-            hint = " (in the task or under defaults)" if model is Task else ""
-            return f"missing required key {loc[-1]!r}{hint}"
-        expected = _EXPECTED.get(etype)
-        if expected:
-            return f"expected {expected}, got {_describe(value)}"
-        if etype == "greater_than":
-            return f"must be greater than {ctx['gt']}, got {_describe(value)}"
-        if etype == "greater_than_equal":
-            return f"must be at least {ctx['ge']}, got {_describe(value)}"
-        if etype in ("too_short", "string_too_short"):
-            return "must not be empty"
-        msg = str(err["msg"])
-        return f"{msg[:1].lower()}{msg[1:]}, got {_describe(value)}"
-
-    def load(self) -> TaskRegistry:
-        data = self.compose(self.read_text())
-        if not isinstance(data, dict):
-            raise self.error(
-                f"the top level must be a mapping with keys schema_version, base_seed, "
-                f"defaults and tasks, got {_describe(data)}", 1,
-            )
-        root = self.origins[()]
-        self._check_schema_version(data, root)
-        try:
-            header = _FileHeader.model_validate(data)
-        except ValidationError as exc:
-            raise self.validation_error(exc, self.origins, _FileHeader) from None
-        if not header.tasks:
-            o = self.origins[("tasks",)]
-            raise self.error("no tasks defined", o.key_line, "tasks")
-        allowed = _user_fields(Task)
-        for key in header.defaults:
-            if key not in allowed:
-                o = self.origins[("defaults", key)]
-                raise self.error(_unknown_key(key, allowed), o.key_line, o.display)
-        tasks: dict[str, Task] = {}
-        for task_id, body in header.tasks.items():
-            tasks[task_id] = self._task(task_id, body, header.defaults)
-        return TaskRegistry(self.path, header.base_seed, header.schema_version, tasks)
-
-    def _check_schema_version(self, data: dict[str, Any], root: _Origin) -> None:
-        # Checked before anything else: a file of another version should get one clear
-        # message, not a list of unknown keys.
-        supported = ", ".join(str(v) for v in SUPPORTED_SCHEMA_VERSIONS)
-        version = data.get("schema_version", _MISSING)
-        if version is _MISSING:
-            raise self.error(
-                f"missing required key 'schema_version'; this version of LearnSim Bench "
-                f"reads schema_version {supported}", root.line, "schema_version",
-            )
-        if (isinstance(version, bool) or not isinstance(version, int)
-                or version not in SUPPORTED_SCHEMA_VERSIONS):
-            o = self.origins[("schema_version",)]
-            raise self.error(
-                f"unsupported schema_version {version!r}; this version of LearnSim Bench "
-                f"reads schema_version {supported} only (upgrade LearnSim Bench or convert "
-                f"the file)", o.line, "schema_version",
-            )
-
-    def _task(self, task_id: str, body: Any, defaults: dict[str, Any]) -> Task:
-        here = self.origins[("tasks", task_id)]
-        if not isinstance(body, dict):
-            raise self.error(f"expected a mapping, got {_describe(body)}", here.key_line,
-                             here.display)
-        if "id" in body:
-            o = self.origins[("tasks", task_id, "id")]
-            raise self.error("the task id is the mapping key; remove this 'id' field",
-                             o.key_line, o.display)
-        origins: dict[_Loc, _Origin] = {}
-        merged = self._merge(defaults, ("defaults",), body, ("tasks", task_id), (), origins)
-        merged["id"] = task_id
-        # Errors about the id point at the key that is the id.
-        origins[("id",)] = _Origin(here.display, here.key_line, here.key_line)
-        try:
-            task = Task.model_validate(merged)
-        except ValidationError as exc:
-            raise self.validation_error(exc, origins, Task) from None
-        task._source = (self.file, here.key_line)
-        return task
-
-    def _merge(
-        self, default: Any, default_at: _Loc, override: Any, override_at: _Loc,
-        rel: _Loc, origins: dict[_Loc, _Origin],
-    ) -> Any:
-        """Merge ``override`` over ``default``, recording each result value's origin."""
-        if isinstance(default, dict) and isinstance(override, dict):
-            origins[rel] = self.origins[override_at]
-            merged: dict[str, Any] = {}
-            for key in [*default, *(k for k in override if k not in default)]:
-                merged[key] = self._merge(
-                    default.get(key, _MISSING), (*default_at, key),
-                    override.get(key, _MISSING), (*override_at, key),
-                    (*rel, key), origins,
-                )
-            return merged
-        if override is not _MISSING:
-            self._copy_origins(override, override_at, rel, origins)
-            return override
-        self._copy_origins(default, default_at, rel, origins)
-        return default
-
-    def _copy_origins(
-        self, value: Any, at: _Loc, rel: _Loc, origins: dict[_Loc, _Origin],
-    ) -> None:
-        origins[rel] = self.origins[at]
-        if isinstance(value, dict):
-            for key, child in value.items():
-                self._copy_origins(child, (*at, key), (*rel, key), origins)
-        elif isinstance(value, list):
-            for i, child in enumerate(value):
-                self._copy_origins(child, (*at, i), (*rel, i), origins)
-
-
-_EXPECTED: dict[str, str] = {
-    "float_type": "a number",
-    "float_parsing": "a number",
-    "finite_number": "a finite number",
-    "int_type": "an integer",
-    "int_parsing": "an integer",
-    "int_from_float": "an integer",
-    "string_type": "a string",
-    "bool_type": "true or false",
-    "list_type": "a list",
-    "dict_type": "a mapping",
-    "model_type": "a mapping",
-    "model_attributes_type": "a mapping",
-}
-
-
-def _user_fields(model: type[BaseModel]) -> list[str]:
-    """Keys a user may write for ``model`` (a task's id is its mapping key, not a field)."""
-    return [name for name in model.model_fields if not (model is Task and name == "id")]
-
-
-def _unwrap(tp: Any) -> Any:
-    """Strip ``Annotated`` and ``X | None`` to reach the type that matters for a loc."""
-    while True:
-        origin = typing.get_origin(tp)
-        if origin is Annotated:
-            tp = typing.get_args(tp)[0]
-        elif origin in (Union, types.UnionType):
-            args = [a for a in typing.get_args(tp) if a is not type(None)]
-            if len(args) != 1:
-                return tp
-            tp = args[0]
-        else:
-            return tp
-
-
-def _model_at(root: type[BaseModel], loc: _Loc) -> type[BaseModel] | None:
-    """The model class validating the value at ``loc`` below ``root`` (None if no model)."""
-    tp: Any = root
-    for part in loc:
-        tp = _unwrap(tp)
-        origin = typing.get_origin(tp)
-        if isinstance(tp, type) and issubclass(tp, BaseModel):
-            field = tp.model_fields.get(str(part))
-            if field is None:
-                return None
-            tp = field.annotation
-        elif origin is dict:
-            tp = typing.get_args(tp)[1]
-        elif origin is list:
-            tp = typing.get_args(tp)[0]
-        else:
-            return None
-    tp = _unwrap(tp)
-    return tp if isinstance(tp, type) and issubclass(tp, BaseModel) else None
-
-
-def load_tasks(path: Path | str | None = None) -> TaskRegistry:
-    """Read and validate a task file.
-
-    Args:
-        path: The file; :data:`DEFAULT_TASKS_PATH` (``<repo>/tasks.yaml``) when None.
-
-    Returns:
-        The registry, tasks in file order.
-
-    Raises:
-        TaskConfigError: for anything wrong with the file (unreadable, malformed YAML,
-            duplicate keys, unsupported schema_version, unknown keys or names, wrong types,
-            inconsistent settings), naming file, line and field. The first problem in file
-            order is reported.
-    """
-    resolved = DEFAULT_TASKS_PATH if path is None else Path(os.fspath(path))
-    return _Loader(resolved).load()
