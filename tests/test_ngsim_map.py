@@ -22,6 +22,7 @@ import pytest
 from ngsim_synth import SCENE_VEHICLES, write_lankershim_scene
 
 import benchmark.ngsim_map as nm
+import benchmark.ngsim_map.routes as nm_routes
 from benchmark.demos import Demonstrations
 from benchmark.ngsim import DOWNLOAD_HELP, NGSIM_ENV_VAR, read_ngsim
 from benchmark.tasks import Task, load_tasks
@@ -75,7 +76,8 @@ def scene(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
 @pytest.fixture(autouse=True)
 def _private_cache(scene: dict[str, Any], monkeypatch: pytest.MonkeyPatch) -> None:
     # Mapping and demonstration caches of these tests live in tmp, never in .cache.
-    monkeypatch.setattr(nm, "CACHE_DIR", scene["cache"])
+    # Set where it is read: the package only re-exports names, a copy there is never seen.
+    monkeypatch.setattr(nm_routes, "CACHE_DIR", scene["cache"])
 
 
 @pytest.fixture(scope="module")
@@ -376,6 +378,14 @@ def test_end_to_end_demonstrations(scene: dict[str, Any], la: Any, task: Task,
     report = json.loads(Path(meta["ngsim"]["mapping_report"]).read_text())
     assert {u["track_id"] for u in report["unmapped"]} == {
         tid for tid, t in truth.items() if t["expect"] != "mapped"}
+
+
+def test_cache_keys_hash_every_file_of_the_package() -> None:
+    # The mapping and demonstration caches are keyed on this package's code: a file missing
+    # from the list would be edited without invalidating them (a missing file hashes as such).
+    folder = Path(nm.__file__).resolve().parent
+    assert set(nm.mapping.NGSIM_MAP_CODE) == {
+        f"ngsim_map/{p.name}" for p in folder.glob("*.py")}
 
 
 def test_prepare_is_cached_per_file(scene: dict[str, Any], la: Any,

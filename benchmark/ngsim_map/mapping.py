@@ -1,30 +1,15 @@
-"""NGSIM Lankershim trajectories on the ``la`` SUMO scenario: mapping, routes, replay, demos.
+"""Mapping NGSIM Lankershim tracks onto the ``la`` SUMO net: the mapping table and its rules.
 
-The PS-AIRL paper uses the NGSIM Lankershim Boulevard records (16 June 2005, every vehicle every
-0.1 s) *directly* as the LA expert demonstrations. This module turns the tracks read by
-:func:`benchmark.ngsim.read_ngsim` into what the rest of the harness needs:
+:func:`map_tracks` gives per track the entry time, the route through the arterial as SUMO
+edges, the recorded speed at every 0.1 s step and the *route position* (distance travelled
+since the track's first frame). Route positions are integrated from the recorded speeds
+(``v_Vel``) with the same explicit Euler rule SUMO uses (``pos[k] = pos[k-1] + v[k] * dt``),
+not from ``Local_X/Local_Y``: the speeds are what a replay can reproduce exactly, and
+positions summed from the NGSIM coordinates include the lateral jitter of the video
+tracking. (The path length from the coordinates is kept as a diagnostic ratio in the
+report.) A track that cannot be mapped is *never* dropped silently: it is listed in the
+:class:`MappingReport` with the reason.
 
-1. **Mapping** (:func:`map_tracks`): per track the entry time, the route through the arterial
-   as SUMO edges, the recorded speed at every 0.1 s step and the *route position* (distance
-   travelled since the track's first frame). Route positions are integrated from the
-   recorded speeds (``v_Vel``) with the same explicit Euler rule SUMO uses
-   (``pos[k] = pos[k-1] + v[k] * dt``), not from ``Local_X/Local_Y``: the speeds are what a
-   replay can reproduce exactly, and positions summed from the NGSIM coordinates include the
-   lateral jitter of the video tracking. (The path length from the coordinates is kept as a
-   diagnostic ratio in the report.) A track that cannot be mapped is *never* dropped
-   silently: it is listed in the :class:`MappingReport` with the reason.
-2. **Routes** (:func:`write_routes`): one SUMO vehicle per mapped track (id = track id,
-   ``depart`` = entry time, ``departPos``/``departSpeed``/``arrivalPos`` from the track).
-3. **Replay and demonstrations** (:func:`ngsim_demonstrations`): the route file is replayed in a
-   controlled :class:`~benchmark.env.core.TrafficSim` at 0.1 s, every vehicle driven with its
-   recorded speeds (:class:`ReplayPolicy`), and recorded with :func:`benchmark.demos.record`.
-   The observations are the environment's; ``position``/``speed`` are replaced by the
-   *recorded* route positions and speeds (the trajectory methods are compared against) and
-   ``action`` by the recorded next-step speed. How far the replay strayed from the record is
-   measured and stored in the manifest (``meta["ngsim"]["replay"]``).
-4. **Availability** (:func:`ngsim_task_unavailable_reason`): a task with the ``ngsim`` expert
-   is runnable only where the NGSIM CSV is (``LEARNSIM_NGSIM_CSV``); otherwise the reason is
-   the download help.
 
 Mapping table
 =============
@@ -119,43 +104,18 @@ boundary of the two periods appears as two tracks.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
-import os
-import shutil
-import tempfile
-import xml.etree.ElementTree as ET
 from collections import Counter
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from benchmark.ngsim import (
-    DOWNLOAD_HELP,
-    FRAME_S,
-    NGSIM_ENV_VAR,
-    NgsimDataMissing,
-    NgsimTrack,
-    resolve_ngsim_path,
-)
-from benchmark.tasks import NGSIM_DATASETS
+from benchmark.ngsim import FRAME_S, NgsimTrack
 
-__all__ = [
-    "MAPPING_VERSION", "NGSIM_EXPERT", "NGSIM_DATASETS", "V_MAX", "ARRIVAL_MARGIN",
-    "INTERSECTION_NODES", "NB_SECTIONS", "SB_SECTIONS", "CROSS_LEGS", "ZONES",
-    "NgsimMappingError", "UnmappableTrack", "NetGeometry",
-    "MappedTrack", "UnmappedTrack", "MappingReport", "map_tracks", "write_routes",
-    "PreparedNgsim", "prepare", "ngsim_route_file", "task_base_route_file", "ReplayPolicy",
-    "ngsim_expert_policy",
-    "ngsim_demonstrations", "ngsim_task_unavailable_reason", "is_ngsim_task", "DOWNLOAD_HELP",
-    "NGSIM_ENV_VAR",
-]
-
-#: Bump when the mapping rules or tables change: keys every cache below.
+#: Bump when the mapping rules or tables change: keys every NGSIM cache (routes, demos).
 MAPPING_VERSION = "1"
 #: Expert name of the tasks whose demonstrations are the NGSIM records.
 NGSIM_EXPERT = "ngsim"
@@ -172,8 +132,13 @@ MAX_FILL_FRAMES = 10
 #: removes a vehicle once it is within POSITION_EPS (0.1 m) of its arrivalPos, and the last
 #: recorded frame must still be simulated.
 ARRIVAL_MARGIN = 0.2
-#: Root of this module's caches; None means ``<benchmark.scenario.CACHE_ROOT>/ngsim``.
-CACHE_DIR: Path | None = None
+#: The files of this package (below ``benchmark/``), hashed into the keys of the mapping and
+#: demonstration caches: editing any of them re-maps and re-records, as editing the single
+#: module ngsim_map.py did before it was split.
+NGSIM_MAP_CODE: tuple[str, ...] = (
+    "ngsim_map/__init__.py", "ngsim_map/mapping.py", "ngsim_map/routes.py",
+    "ngsim_map/replay.py", "ngsim_map/availability.py",
+)
 
 # NGSIM codes.
 EB, NB, WB, SB = 1, 2, 3, 4
@@ -326,7 +291,7 @@ class NetGeometry:
                 if e not in self.edge_length:
                     raise NgsimMappingError(
                         f"{net_file}: the NGSIM mapping table uses edge {e!r}, which the net "
-                        f"does not have; the table in benchmark/ngsim_map.py is for the LA net")
+                        f"does not have; the table in benchmark/ngsim_map/mapping.py is for the LA net")
             for a, b in zip(chain[:-1], chain[1:], strict=True):
                 if not self.connected(a, b):
                     raise NgsimMappingError(
@@ -961,418 +926,3 @@ def map_tracks(tracks: Sequence[NgsimTrack], geo: NetGeometry, *, t0_ms: int | N
     ratios = [m.path_ratio for m in mapped if math.isfinite(m.path_ratio)]
     report.path_ratio_median = float(np.median(ratios)) if ratios else float("nan")
     return mapped, report
-
-
-# ---------------------------------------------------------------------------------------------
-# The SUMO route file
-# ---------------------------------------------------------------------------------------------
-
-_VCLASS = {1: "motorcycle", 2: "passenger", 3: "truck"}
-
-
-def write_routes(mapped: Sequence[MappedTrack], path: Path) -> Path:
-    """Write one SUMO vehicle per mapped track (atomically).
-
-    Each vehicle has its own vType (NGSIM length, width and class; ``maxSpeed`` =
-    :data:`V_MAX`; SUMO's defaults otherwise, so a SUMO model driving these routes is SUMO's
-    uncalibrated Krauss). ``insertionChecks="none"`` inserts every vehicle exactly at its
-    recorded time, place and speed (SUMO would otherwise delay vehicles recorded closer than
-    its own safe gap, e.g. those standing in a queue when the recording starts), and
-    ``departLane="best"`` lets SUMO choose the lane (NGSIM lane numbers do not match the net's
-    lanes, and the LA notes show that other choices cause wrong-lane teleports).
-    """
-    root = ET.Element("routes")
-    for m in mapped:
-        ET.SubElement(root, "vType", {
-            "id": f"ngsim_{m.track_id}", "vClass": _VCLASS.get(m.v_class, "passenger"),
-            "length": f"{m.length_m:.3f}", "width": f"{m.width_m:.3f}",
-            "maxSpeed": f"{V_MAX:g}",
-        })
-    for m in sorted(mapped, key=lambda m: (m.entry_time, m.track_id)):
-        veh = ET.SubElement(root, "vehicle", {
-            "id": m.track_id, "type": f"ngsim_{m.track_id}", "depart": f"{m.entry_time:.1f}",
-            "departLane": "best", "departPos": f"{m.depart_pos:.3f}",
-            "departSpeed": f"{float(m.speed[0]):.6f}", "arrivalPos": f"{m.arrival_pos:.3f}",
-            "insertionChecks": "none",
-        })
-        ET.SubElement(veh, "route", {"edges": " ".join(m.edges)})
-    ET.indent(root, space="    ")
-    text = ET.tostring(root, encoding="unicode") + "\n"
-    path = Path(path)
-    tmp = path.with_suffix(f".tmp{os.getpid()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-    return path
-
-
-# ---------------------------------------------------------------------------------------------
-# Preparation (read + map + routes), cached
-# ---------------------------------------------------------------------------------------------
-
-
-def _cache_root() -> Path:
-    if CACHE_DIR is not None:
-        return Path(CACHE_DIR)
-    from benchmark import scenario as _scenario
-
-    return _scenario.CACHE_ROOT / "ngsim"
-
-
-def file_identity(path: Path) -> dict[str, Any]:
-    """What identifies the NGSIM file in cache keys: resolved path, size and mtime.
-
-    Hashing the 1.5 GB file on every run would cost seconds; any edit or replacement changes
-    size or mtime.
-    """
-    st = path.stat()
-    return {"path": str(path.resolve()), "size": int(st.st_size), "mtime_ns": int(st.st_mtime_ns)}
-
-
-@dataclass(frozen=True)
-class PreparedNgsim:
-    """The mapped NGSIM data for one scenario build, as cached on disk.
-
-    Attributes:
-        key: Cache key.
-        folder: Cache folder (``routes.rou.xml``, ``tracks.npz``, ``report.json``).
-        source: :func:`file_identity` of the CSV.
-        report: The mapping report (dict) plus the reader's summary.
-        table: Track id -> ``(entry time, speeds, route positions)``.
-    """
-
-    key: str
-    folder: Path
-    source: dict[str, Any]
-    report: dict[str, Any]
-    table: dict[str, tuple[float, np.ndarray, np.ndarray]]
-
-    @property
-    def route_file(self) -> Path:
-        """The SUMO route file of the mapped tracks."""
-        return self.folder / "routes.rou.xml"
-
-
-def _map_key(source: dict[str, Any], scenario: Any, params: dict[str, Any]) -> str:
-    from benchmark.versioning import code_hash
-
-    blob = json.dumps({"source": source, "mapping": MAPPING_VERSION, "scenario": scenario.key,
-                       "code": code_hash(("ngsim.py", "ngsim_map.py")), "params": params},
-                      sort_keys=True)
-    return hashlib.sha256(blob.encode()).hexdigest()[:16]
-
-
-def prepare(scenario: Any, *, path: str | os.PathLike[str] | None = None,
-            periods: Sequence[int] | None = None) -> PreparedNgsim:
-    """Read, map and write routes for the NGSIM file (once per file and scenario; cached).
-
-    Args:
-        scenario: The built LA scenario (``la-ngsim``).
-        path: The NGSIM CSV; default :data:`~benchmark.ngsim.NGSIM_ENV_VAR`.
-        periods: Recording periods to keep (None: all).
-
-    Raises:
-        NgsimDataMissing: the file is not there (the message says how to get it).
-        NgsimMappingError: the mapping table does not fit the scenario's net, or no track
-            could be mapped (the message gives the reasons).
-    """
-    from benchmark.ngsim import read_ngsim
-
-    csv_path = resolve_ngsim_path(path)
-    source = file_identity(csv_path)
-    params = {"min_frames": MIN_FRAMES, "max_fill_frames": MAX_FILL_FRAMES,
-              "periods": list(periods) if periods is not None else None, "v_max": V_MAX}
-    key = _map_key(source, scenario, params)
-    root = _cache_root()
-    folder = root / f"map-{scenario.id}-{key}"
-    if not (folder / "report.json").is_file():
-        tracks, read_report = read_ngsim(csv_path)
-        geo = NetGeometry.from_net(Path(scenario.net_file))
-        t0 = read_report.period_start_ms[0] if read_report.period_start_ms else None
-        mapped, report = map_tracks(tracks, geo, t0_ms=t0, periods=periods)
-        if not mapped:
-            raise NgsimMappingError(
-                f"{csv_path}: none of the {report.tracks} Lankershim tracks could be mapped "
-                f"to the LA net ({report.summary()}). Check the mapping table in "
-                f"benchmark/ngsim_map.py against the file.")
-        root.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".map-{key}-", dir=root))
-        try:
-            write_routes(mapped, tmp / "routes.rou.xml")
-            offsets = np.cumsum([0] + [m.n_frames for m in mapped])
-            np.savez_compressed(
-                tmp / "tracks.npz", ids=np.array([m.track_id for m in mapped]),
-                entry=np.array([m.entry_time for m in mapped]), offsets=offsets,
-                speed=np.concatenate([m.speed for m in mapped]),
-                position=np.concatenate([m.position for m in mapped]))
-            info = {"source": source, "key": key, "mapping_version": MAPPING_VERSION,
-                    "scenario_key": scenario.key, "params": params,
-                    "reader": read_report.summary(),
-                    "reader_dropped": [list(d) for d in read_report.dropped],
-                    "summary": report.summary(), **report.to_dict(),
-                    "mapped_tracks": [{"track_id": m.track_id, "entry_time": m.entry_time,
-                                       "edges": list(m.edges), "depart_pos": m.depart_pos,
-                                       "arrival_pos": m.arrival_pos,
-                                       "depart_shortfall": m.depart_shortfall,
-                                       "arrival_overshoot": m.arrival_overshoot,
-                                       "arrival_extension": m.arrival_extension,
-                                       "filled_frames": m.filled_frames,
-                                       "visits": [v.describe() for v in m.visits]}
-                                      for m in mapped]}
-            (tmp / "report.json").write_text(json.dumps(info, indent=1, sort_keys=True) + "\n")
-            if folder.exists():
-                shutil.rmtree(folder)
-            try:
-                os.replace(tmp, folder)
-            except OSError:  # another process finished the same preparation first
-                shutil.rmtree(tmp, ignore_errors=True)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
-    report = json.loads((folder / "report.json").read_text())
-    with np.load(folder / "tracks.npz") as z:
-        ids, entry, offsets = z["ids"], z["entry"], z["offsets"]
-        speed, position = z["speed"], z["position"]
-    table = {str(tid): (float(entry[i]), speed[offsets[i]:offsets[i + 1]],
-                        position[offsets[i]:offsets[i + 1]]) for i, tid in enumerate(ids)}
-    return PreparedNgsim(key, folder, source, report, table)
-
-
-def ngsim_route_file(scenario: Any, *, path: str | os.PathLike[str] | None = None) -> Path:
-    """The route file of the mapped NGSIM tracks (prepared and cached on first use)."""
-    return prepare(scenario, path=path).route_file
-
-
-def task_base_route_file(task: Any, scenario: Any) -> Path:
-    """The vehicles every run of a task must simulate: the NGSIM routes for an NGSIM task,
-    else the scenario's own flow.
-
-    For the harness code that starts from ``scenario.route_file`` (SUMO-model methods and
-    their vType variants, the ``unfinished_vehicles`` count): on an NGSIM task that file is
-    the CityFlow flow, whose vehicles are not the demonstrations' vehicles.
-    """
-    return ngsim_route_file(scenario) if is_ngsim_task(task) else Path(scenario.route_file)
-
-
-# ---------------------------------------------------------------------------------------------
-# Replay
-# ---------------------------------------------------------------------------------------------
-
-
-class ReplayPolicy:
-    """Drives every vehicle with its recorded NGSIM speeds (a :class:`SpeedPolicy`).
-
-    A vehicle's frame is the number of steps since it appeared (vehicles are inserted
-    exactly on time, ``insertionChecks="none"``), so no clock is needed: the action for frame
-    ``k`` is the recorded speed of frame ``k + 1``, and the last recorded speed once the
-    record is over. With ``positions`` (the current route positions of the vehicles, in the
-    order of ``ids``) it tracks the recorded *position* instead: the speed that reaches
-    ``position[k + 1]`` in one step, which is the recorded speed whenever the replay is on
-    track and catches up after a step the dynamics clipped.
-
-    Args:
-        table: Track id -> ``(entry time, speeds, positions)`` (:attr:`PreparedNgsim.table`).
-        step_length: Seconds per step (0.1).
-        v_max: Upper bound of the actions.
-        positions: Optional callable returning the current route positions.
-    """
-
-    def __init__(self, table: Mapping[str, tuple[float, np.ndarray, np.ndarray]], *,
-                 step_length: float = FRAME_S, v_max: float = V_MAX,
-                 positions: Callable[[], np.ndarray] | None = None) -> None:
-        self._table = table
-        self._dt = float(step_length)
-        self._v_max = float(v_max)
-        self._positions = positions
-        self._frame: dict[str, int] = {}
-
-    def act(self, obs: np.ndarray, ids: list[str]) -> np.ndarray:
-        """Next-step speeds for ``ids`` (one call per step, as the harness makes)."""
-        out = np.empty(len(ids), dtype=np.float64)
-        odo = self._positions() if self._positions is not None else None
-        for i, vid in enumerate(ids):
-            k = self._frame.get(vid, -1) + 1
-            self._frame[vid] = k
-            try:
-                _, speed, pos = self._table[vid]
-            except KeyError:
-                raise KeyError(
-                    f"vehicle {vid!r} is not an NGSIM track of this route file") from None
-            nxt = min(k + 1, len(speed) - 1)
-            if odo is not None and k + 1 < len(speed):
-                target = (pos[k + 1] - float(odo[i])) / self._dt
-            else:
-                target = float(speed[nxt])
-            out[i] = min(max(target, 0.0), self._v_max)
-        return out
-
-    def __call__(self, obs: np.ndarray, ids: list[str]) -> np.ndarray:
-        return self.act(obs, ids)
-
-
-def ngsim_expert_policy(scenario: Any, *, path: str | os.PathLike[str] | None = None
-                        ) -> ReplayPolicy:
-    """The recorded drivers as a policy for evaluation (the Expert row of an NGSIM task).
-
-    Open loop (recorded speeds, no position feedback): evaluated like any method, it shows
-    how close replaying the record in SUMO comes to the record.
-    """
-    return ReplayPolicy(prepare(scenario, path=path).table)
-
-
-def _check_task(task: Any) -> None:
-    if task.dataset not in NGSIM_DATASETS:
-        raise NgsimMappingError(
-            f"task {task.id}: the NGSIM expert is mapped onto the LA net only (datasets "
-            f"{', '.join(NGSIM_DATASETS)}), not {task.dataset!r}")
-    if not math.isclose(task.step_length, FRAME_S, rel_tol=0, abs_tol=1e-9):
-        raise NgsimMappingError(
-            f"task {task.id}: step_length {task.step_length:g} s, but the NGSIM records are "
-            f"{FRAME_S:g} s frames; set step_length: {FRAME_S:g}")
-
-
-def ngsim_demonstrations(task: Any, horizon: float, seed: int, *, scenario: Any,
-                         cache: Path | None = None,
-                         path: str | os.PathLike[str] | None = None) -> Any:
-    """The NGSIM demonstrations of a task at a horizon: replayed once, cached, validated.
-
-    Rows are those (vehicle, step) where the replayed vehicle is in the simulation and the
-    record has a frame: ``obs`` and ``lane`` are the environment's, ``position`` and
-    ``speed`` the recorded ones, ``action`` the recorded next-step speed (the current one on
-    a vehicle's last frame, flagged ``terminal``). Replayed steps after a record ends and
-    recorded frames the replay did not reach are counted in ``meta["ngsim"]["replay"]``,
-    beside the replayed-vs-recorded position and speed errors.
-
-    Cache key: the NGSIM file (path, size, mtime), the mapping version and code, the scenario
-    key, step length, horizon, seed, dynamics and the recording code.
-
-    Raises:
-        NgsimDataMissing: no NGSIM file (the message says how to get it).
-        NgsimMappingError: a task that cannot use the NGSIM expert.
-    """
-    from benchmark.demos import Demonstrations, record
-    from benchmark.env.make import make_sim
-    from benchmark.experts import get_expert
-    from benchmark.versioning import DEMO_CODE, code_hash
-
-    _check_task(task)
-    prep = prepare(scenario, path=path)
-    expert = get_expert(NGSIM_EXPERT)
-    blob = json.dumps({"map": prep.key, "horizon": float(horizon), "dt": task.step_length,
-                       "seed": int(seed), "accel": task.dynamics.accel,
-                       "decel": task.dynamics.decel, "expert": expert.spec_hash(),
-                       "code": code_hash(DEMO_CODE + ("ngsim_map.py",))}, sort_keys=True)
-    key = hashlib.sha256(blob.encode()).hexdigest()[:16]
-    folder = (cache or _cache_root() / "demos") / f"{task.dataset}-ngsim-{key}"
-    if (folder / "manifest.json").is_file():
-        return Demonstrations.load(folder)
-    sim = make_sim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,
-                     accel=task.dynamics.accel, decel=task.dynamics.decel, controlled=True,
-                     route_file=prep.route_file, control="direct")  # a replay must drive as recorded
-    policy = ReplayPolicy(prep.table, step_length=task.step_length, v_max=V_MAX,
-                          positions=lambda: sim.current_state().get("position", np.zeros(0)))
-    try:
-        raw = record(sim, policy, meta={"expert": expert.to_dict(), "dataset": task.dataset,
-                                        "task": task.id})
-    finally:
-        sim.close()
-    demos = _with_recorded_values(raw, prep, horizon, task.step_length)
-    demos.save(folder)
-    return Demonstrations.load(folder)
-
-
-def _with_recorded_values(raw: Any, prep: PreparedNgsim, horizon: float, dt: float) -> Any:
-    """Replace the replay's positions, speeds and actions by the record; measure the gap."""
-    from benchmark.demos import Demonstrations
-
-    ids = list(raw.meta["vehicle_ids"])
-    n_veh = len(ids)
-    entry = np.array([prep.table[v][0] for v in ids])
-    lengths = np.array([len(prep.table[v][1]) for v in ids], dtype=np.int64)
-    offsets = np.concatenate(([0], np.cumsum(lengths)))
-    speed_all = np.concatenate([prep.table[v][1] for v in ids]) if ids else np.zeros(0)
-    pos_all = np.concatenate([prep.table[v][2] for v in ids]) if ids else np.zeros(0)
-    veh = raw.vehicle.astype(np.int64)
-    # Frame 0 of a track sits at entry + dt on the simulation clock (SUMO shows a vehicle one
-    # step after its depart time).
-    k = np.rint((raw.t - entry[veh]) / dt).astype(np.int64) - 1
-    keep = (k >= 0) & (k < lengths[veh])
-    kk, vv = k[keep], veh[keep]
-    idx = offsets[vv] + kk
-    last = kk == lengths[vv] - 1
-    rec_pos, rec_spd = pos_all[idx], speed_all[idx]
-    action = np.where(last, rec_spd, speed_all[np.minimum(idx + 1, offsets[vv + 1] - 1)])
-    terminal = raw.terminal[keep] | last
-    # A vehicle whose record ends here is terminal (no next step), not truncated.
-    truncated = raw.truncated[keep] & ~terminal
-    # The kept rows of a vehicle may end before its replay rows do: its last kept row closes
-    # its episode.
-    if len(vv):
-        order = np.lexsort((raw.t[keep], vv))
-        is_last = np.r_[vv[order][1:] != vv[order][:-1], True]
-        ends = order[is_last]
-        open_end = ~(terminal[ends] | truncated[ends])
-        terminal[ends[open_end]] = True
-    dpos = raw.position[keep] - rec_pos
-    dspd = raw.speed[keep] - rec_spd
-    # Recorded frames due within the horizon, and those the replay has a row for.
-    due = np.maximum(np.minimum(np.floor((horizon - entry) / dt + 1e-9), lengths), 0)
-    kept_per_vehicle = np.bincount(vv, minlength=n_veh)
-    replay = {
-        "rows": int(keep.sum()),
-        "recorded_frames_due": int(due.sum()),
-        "recorded_frames_not_replayed": int(np.maximum(due - kept_per_vehicle, 0).sum()),
-        "replayed_rows_after_record": int((k >= lengths[veh]).sum()),
-        "replayed_rows_before_record": int((k < 0).sum()),
-        "position_error_rmse": float(np.sqrt(np.mean(dpos**2))) if len(dpos) else 0.0,
-        "position_error_max": float(np.max(np.abs(dpos))) if len(dpos) else 0.0,
-        "position_error_p95": float(np.percentile(np.abs(dpos), 95)) if len(dpos) else 0.0,
-        "speed_error_rmse": float(np.sqrt(np.mean(dspd**2))) if len(dspd) else 0.0,
-        "speed_error_max": float(np.max(np.abs(dspd))) if len(dspd) else 0.0,
-        "vehicles_replayed": int((kept_per_vehicle > 0).sum()),
-        "stats": raw.meta.get("stats", {}),
-        "note": ("position/speed/action columns are the record; the replay's own positions "
-                 "differ by position_error_* (dynamics clipping, insertion, leaving the route "
-                 "early)"),
-    }
-    meta = dict(raw.meta)
-    meta["ngsim"] = {
-        "source": prep.source, "mapping_key": prep.key, "mapping_version": MAPPING_VERSION,
-        "mapping_report": str(prep.folder / "report.json"),
-        "mapping_summary": prep.report.get("summary", ""),
-        "unmapped_reasons": prep.report.get("reasons", {}),
-        "route_position_source": "speeds (pos[k] = pos[k-1] + v[k] * dt)",
-        "replay": replay,
-    }
-    cols = {c: getattr(raw, c)[keep] for c in ("t", "vehicle", "lane", "obs")}
-    return Demonstrations(
-        t=cols["t"], vehicle=cols["vehicle"].astype(np.int32), lane=cols["lane"],
-        position=rec_pos.astype(np.float64), speed=rec_spd.astype(np.float64), obs=cols["obs"],
-        action=action.astype(np.float32), terminal=terminal.astype(bool),
-        truncated=truncated.astype(bool), meta=meta)
-
-
-# ---------------------------------------------------------------------------------------------
-# Tasks
-# ---------------------------------------------------------------------------------------------
-
-
-def is_ngsim_task(task: Any) -> bool:
-    """Whether a task's demonstrations are the NGSIM records."""
-    return getattr(task, "expert", None) == NGSIM_EXPERT
-
-
-def ngsim_task_unavailable_reason(task: Any, path: str | os.PathLike[str] | None = None) -> str:
-    """Why a task cannot run here ("" when it can).
-
-    Only tasks with the ``ngsim`` expert depend on data outside the repository: they are
-    available when the NGSIM CSV is found (``path``, else :data:`NGSIM_ENV_VAR`), and
-    otherwise the reason says what is missing followed by :data:`DOWNLOAD_HELP`. The file is
-    not read here (listing stays instant); a malformed file fails the run that reads it.
-    """
-    if not is_ngsim_task(task):
-        return ""
-    try:
-        resolve_ngsim_path(path)
-    except NgsimDataMissing as exc:
-        return str(exc)
-    return ""
