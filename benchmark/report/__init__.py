@@ -13,8 +13,10 @@ Public API:
   returns (see :func:`benchmark.figures.task_figures`).
 
 Modules: :mod:`~benchmark.report.aggregate` (statistics), :mod:`~benchmark.report.render`
-(views and files), :mod:`~benchmark.report.compare` (paper vs reproduced, claim verdicts),
-:mod:`~benchmark.report.common` (formatting, escaping, ordering shared by both).
+(writing the files), :mod:`~benchmark.report.latex` and :mod:`~benchmark.report.html` (the
+views of the paper's tables and of the site; :mod:`~benchmark.report.views` what both
+share), :mod:`~benchmark.report.compare` (paper vs reproduced, claim verdicts),
+:mod:`~benchmark.report.common` (formatting, escaping, ordering shared by all).
 """
 
 from benchmark.report.aggregate import aggregate
