@@ -7,6 +7,10 @@ Typical session::
     python -m benchmark scenarios --build --validate  # convert and check all five datasets
     python -m benchmark run --profile smoke         # run the grid (resumable)
     python -m benchmark report --profile smoke      # tables + leaderboard from results/
+
+Each command imports the harness modules it uses inside its own function, on purpose:
+``--help`` and ``validate`` answer in a fraction of a second (importing the runner pulls
+torch and pandas: about 2 s), and a machine without SUMO can still list and validate.
 """
 
 from __future__ import annotations
@@ -120,7 +124,7 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
 def cmd_demos(args: argparse.Namespace) -> int:
     from benchmark.demos import Demonstrations
-    from benchmark.evaluate import demonstrations_for
+    from benchmark.experts import demonstrations_for
     from benchmark.seeding import PURPOSE_DEMO, derive_seed
 
     reg = _registry(args)

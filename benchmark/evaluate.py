@@ -28,7 +28,6 @@ from benchmark.env.make import make_sim
 from benchmark.experts import expert_for
 from benchmark.metrics import run_summary, trajectory_rmse
 from benchmark.oracles import one_step_error
-from benchmark.reward import HandcraftedReward, mean_reward
 from benchmark.scenario import Scenario, build
 from benchmark.vtypes import write_vtype_variant
 
@@ -174,27 +173,6 @@ def one_step_metrics(policy: Any, demos: Demonstrations) -> dict[str, float]:
     valid = ~(np.asarray(demos.terminal, bool) | np.asarray(demos.truncated, bool))
     full = one_step_error(pred, demos.action, demos.obs, len(demos.meta["lane_ids"]), valid)
     return {k: v for k, v in full.items() if not k.startswith("onestep_share_")}
-
-
-def evaluate_reward(task: Any, horizon: float, policy: Any, seed: int, dynamics: Any, *,
-                    scenario: Any) -> dict[str, float]:
-    """Roll a policy out under ``dynamics`` and score it by the hand-crafted reward."""
-    sim, rewards = rollout(task, horizon, policy, seed, scenario=scenario, dynamics=dynamics,
-                           reward_fn=HandcraftedReward(_n_lanes(scenario)))
-    if rewards:
-        veh = np.concatenate([v for v, _ in rewards])
-        rew = np.concatenate([r for _, r in rewards])
-    else:
-        veh, rew = np.zeros(0, dtype=np.int64), np.zeros(0)
-    out = {"mean_reward": mean_reward(veh, rew)}
-    out.update(run_summary(sim.stats, n_scheduled=n_scheduled(scenario.route_file, horizon)))
-    out["sim_steps"] = float(sim.stats.steps)
-    return out
-
-
-def _n_lanes(scenario: Any) -> int:
-    """Lanes of the observation one-hot (read from the net; no simulation is started)."""
-    return len(make_sim(scenario, seed=0, horizon=1.0).lane_ids)
 
 
 def with_one_step(rows: dict[str, dict[str, float]], drove: dict[str, Any],

@@ -174,7 +174,9 @@ def report(results: Path, out_dir: Path, *, profile: str, registry: Any, plugins
         try:
             return task_figures(task_id, str(meta.get("protocol", "")),
                                 finished.get(task_id, []), folder,
-                                method_order=order_methods(methods_meta, methods_meta))
+                                method_order=order_methods(methods_meta, methods_meta),
+                                method_colors={m: str(v.get("color", ""))
+                                               for m, v in methods_meta.items()})
         except Exception as exc:  # one unreadable run must not take the whole site down
             return TaskFigures(notes=(f"Figures could not be drawn: {type(exc).__name__}: "
                                       f"{exc}",))

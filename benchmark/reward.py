@@ -55,9 +55,14 @@ driver -0.006 with 0 violations (``benchmark/protocols.py``, ``ResidualWindow``)
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from benchmark.env.core import feature_index
+from benchmark.env.make import make_sim
+from benchmark.evaluate import n_scheduled, rollout
+from benchmark.metrics import run_summary
 
 LAMBDA = 1.0
 V_MAX = 11.0
@@ -157,3 +162,24 @@ def mean_reward(vehicle: np.ndarray, reward: np.ndarray) -> float:
     sums = np.bincount(inv, weights=reward)
     counts = np.bincount(inv)
     return float(np.mean(sums / counts))
+
+
+def evaluate_reward(task: Any, horizon: float, policy: Any, seed: int, dynamics: Any, *,
+                    scenario: Any) -> dict[str, float]:
+    """Roll a policy out under ``dynamics`` and score it by the hand-crafted reward."""
+    sim, rewards = rollout(task, horizon, policy, seed, scenario=scenario, dynamics=dynamics,
+                           reward_fn=HandcraftedReward(_n_lanes(scenario)))
+    if rewards:
+        veh = np.concatenate([v for v, _ in rewards])
+        rew = np.concatenate([r for _, r in rewards])
+    else:
+        veh, rew = np.zeros(0, dtype=np.int64), np.zeros(0)
+    out = {"mean_reward": mean_reward(veh, rew)}
+    out.update(run_summary(sim.stats, n_scheduled=n_scheduled(scenario.route_file, horizon)))
+    out["sim_steps"] = float(sim.stats.steps)
+    return out
+
+
+def _n_lanes(scenario: Any) -> int:
+    """Lanes of the observation one-hot (read from the net; no simulation is started)."""
+    return len(make_sim(scenario, seed=0, horizon=1.0).lane_ids)

@@ -59,6 +59,26 @@ def _with_packages(name: str) -> list[Path]:
     return [p for p in out if p is not None]
 
 
+def _is_type_checking(test: ast.expr) -> bool:
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
+
+
+def _runtime_nodes(tree: ast.AST) -> list[ast.AST]:
+    """Every node of ``tree`` except the bodies of ``if TYPE_CHECKING:`` blocks (imports
+    there only serve type checkers; they never run)."""
+    out: list[ast.AST] = []
+    todo = [tree]
+    while todo:
+        node = todo.pop()
+        out.append(node)
+        if isinstance(node, ast.If) and _is_type_checking(node.test):
+            todo.extend(node.orelse)
+            continue
+        todo.extend(ast.iter_child_nodes(node))
+    return out
+
+
 @functools.cache
 def direct_imports(path: Path) -> tuple[Path, ...]:
     """Project modules that the file at ``path`` imports anywhere in its source.
@@ -73,7 +93,7 @@ def direct_imports(path: Path) -> tuple[Path, ...]:
     me = _module_name(path) or ""
     package = me if path.name == "__init__.py" else me.rpartition(".")[0]
     found: list[Path] = []
-    for node in ast.walk(tree):
+    for node in _runtime_nodes(tree):
         if isinstance(node, ast.Import):
             for alias in node.names:
                 found.extend(_with_packages(alias.name))

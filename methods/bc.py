@@ -30,6 +30,7 @@ MICHIE_1990 = """@inproceedings{michie1990cognitive,
 
 class BC(Method):
     name = "BC"
+    color = "#2ca02c"
     description = "Behavioural cloning: the Beta policy fitted by maximum likelihood to the demonstrations."
     cite = MICHIE_1990
     protocols = ("trajectory", "reward-recovery", "dynamics-transfer")

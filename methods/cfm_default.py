@@ -22,6 +22,7 @@ KRAUSS_1998 = """@phdthesis{krauss1998microscopic,
 
 class CFMDefault(Method):
     name = "CFM-default"
+    color = "#7f7f7f"
     description = "SUMO's Krauss car-following model with the flow's vehicle parameters, uncalibrated."
     cite = KRAUSS_1998
     reference = True

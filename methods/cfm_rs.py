@@ -20,6 +20,7 @@ from benchmark.learners.cfm import KraussCalibration, TrialRunner
 
 class CFMRS(KraussCalibration):
     name = "CFM-RS"
+    color = "#8c564b"
     description = "Krauss car-following model calibrated by random search on position RMSE."
     notes = ("Trials = profile sim_steps // horizon steps; all trials share the run's training "
              "seed (common random numbers). tau >= step length (Krauss is not collision-free "

@@ -19,6 +19,7 @@ from benchmark.learners.cfm import KraussCalibration, TrialRunner, coarse_space,
 
 class CFMTS(KraussCalibration):
     name = "CFM-TS"
+    color = "#e377c2"
     description = "Krauss car-following model calibrated by tabu search on position RMSE."
     notes = ("Starts at SUMO's Krauss defaults snapped to the grid; half the trials on a "
              "coarse grid (steps x2-4), then the fine grid from the coarse optimum; evaluates "

@@ -209,6 +209,7 @@ class ClusterPolicy:
 
 class DeepIRL(Method):
     name = "DeepIRL"
+    color = "#9467bd"
     description = ("Maximum-entropy deep IRL on 64 spectral-clustering states of the "
                    "demonstrations; each vehicle drives at its cluster's soft-optimal speed.")
     cite = WULFMEIER_2015

@@ -16,13 +16,12 @@ from benchmark.experts import expert_for
 
 class Expert(Method):
     name = "Expert"
+    color = "#000000"
     description = ("The expert driver model itself, re-run under the evaluation seed: the "
                    "upper bound and the noise floor of each metric.")
     cite = ""
     reference = True
     role = "expert"
-    order = 0
-    color = "#000000"
     protocols = ("trajectory", "reward-recovery", "dynamics-transfer")
 
     @dataclass

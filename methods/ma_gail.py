@@ -15,6 +15,7 @@ from benchmark.learners.adversarial import ZHENG_2020, AdversarialMethod
 
 class MAGAIL(AdversarialMethod):
     name = "MA-GAIL"
+    color = "#ff7f0e"
     description = ("Parameter-sharing GAIL: PS-TRPO generator against a state-action "
                    "discriminator D(s, a).")
     cite = ZHENG_2020

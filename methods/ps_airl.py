@@ -16,6 +16,7 @@ from benchmark.learners.adversarial import ZHENG_2021, AdversarialMethod
 
 class PSAIRL(AdversarialMethod):
     name = "PS-AIRL"
+    color = "#1f77b4"
     description = ("Parameter-sharing AIRL: PS-TRPO generator against an AIRL discriminator "
                    "with a state-only reward r(s) and a shaping term h(s).")
     cite = ZHENG_2021

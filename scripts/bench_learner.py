@@ -26,7 +26,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from benchmark.evaluate import demonstrations_for, task_route_file  # noqa: E402
+from benchmark.experts import demonstrations_for, task_route_file  # noqa: E402
 from benchmark.learners.action import action_space  # noqa: E402
 from benchmark.learners.adversarial import AdversarialConfig, AdversarialTrainer, AIRLDiscriminator  # noqa: E402
 from benchmark.learners.learned import ExpertTransitions, policy_env  # noqa: E402

@@ -25,11 +25,11 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-import benchmark.protocols as P  # noqa: E402
+import benchmark.learners.reward_rl as P  # noqa: E402
 from benchmark.env.core import TrafficSim, feature_index  # noqa: E402
-from benchmark.evaluate import demonstrations_for  # noqa: E402
+from benchmark.experts import demonstrations_for  # noqa: E402
 from benchmark.learners.learned import BetaSpeedPolicy, policy_env  # noqa: E402
-from benchmark.reward import HandcraftedReward  # noqa: E402
+from benchmark.reward import HandcraftedReward, evaluate_reward  # noqa: E402
 from benchmark.scenario import build  # noqa: E402
 from benchmark.tasks import load_tasks  # noqa: E402
 
@@ -65,10 +65,10 @@ def main(argv: list[str] | None = None) -> int:
         return r
 
     sim.reward_fn = reward_fn
-    start = P._expert_policy(idm.obs.shape[1], float(idm.meta["v_max"]), "residual",
+    start = P.expert_policy(idm.obs.shape[1], float(idm.meta["v_max"]), "residual",
                              task.dynamics, task.step_length)
     start.norm.update(idm.obs)
-    algo = P._trpo(sim, task.dynamics, task.step_length, args.seed, "residual")
+    algo = P.trpo(sim, task.dynamics, task.step_length, args.seed, "residual")
     algo.policy.load_state_dict(start.state_dict())
     env = policy_env(algo.policy, sim)
     per_episode = int(round(args.horizon / task.step_length))
@@ -88,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
         sim.close()
     for ep, reds, overlaps, mean_r, ent, state in policy_state:
         algo.policy.load_state_dict(state)
-        q = P.evaluate_reward(task, args.horizon, BetaSpeedPolicy(algo.policy), args.seed + 1,
+        q = evaluate_reward(task, args.horizon, BetaSpeedPolicy(algo.policy), args.seed + 1,
                               task.dynamics, scenario=sc)
         print(f"episode {ep + 1}: sampled rollout {int(reds)} red crossings, {int(overlaps)} "
               f"overlap steps, mean reward {mean_r:+.4f}, entropy {ent:+.2f} | by its mode: "

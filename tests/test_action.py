@@ -127,8 +127,8 @@ def test_learners_with_window_actions_fit_drive_and_repeat(method: str, action: 
     the dynamics allow, and the same seed gives the same policy outputs."""
     import torch
 
-    from benchmark.evaluate import demonstrations_for, task_route_file
-    from benchmark.plugins import FitContext
+    from benchmark.api import FitContext
+    from benchmark.experts import demonstrations_for, task_route_file
     from benchmark.tasks import load_tasks
     from methods.bc import BC
     from methods.ma_gail import MAGAIL
@@ -164,7 +164,7 @@ def test_retraining_keeps_window_actions_with_the_new_dynamics(action: str, tiny
     """Dynamics transfer: a window (or acceleration) policy retrained under 5/5 gets the 5/5
     interval of the same kind; a policy applied directly keeps its own (benchmark/learners/action.py)."""
     from benchmark.learners.learned import new_speed_policy
-    from benchmark.protocols import train_reward_policy
+    from benchmark.learners.reward_rl import train_reward_policy
     from benchmark.tasks import load_tasks
 
     task = load_tasks().get("tiny/dynamics-transfer-v0")
@@ -208,9 +208,9 @@ def test_ablation_script_fits_evaluates_and_reports(capsys) -> None:
 def test_adversarial_diagnostics_carry_the_rollout_census(tiny_scenario, tmp_path: Path) -> None:
     """Every adversarial iteration logs the share of stopped vehicles and the mean speed of its
     rollout beside the expert's (the census that shows a generator that never waits)."""
-    from benchmark.evaluate import demonstrations_for, task_route_file
+    from benchmark.api import FitContext
+    from benchmark.experts import demonstrations_for, task_route_file
     from benchmark.learners.adversarial import HALTING_SPEED
-    from benchmark.plugins import FitContext
     from benchmark.tasks import load_tasks
     from methods.ps_airl import PSAIRL
 

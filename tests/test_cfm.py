@@ -20,10 +20,10 @@ from pathlib import Path
 
 import pytest
 
-from benchmark.evaluate import demonstrations_for, evaluate_trajectory, task_route_file
-from benchmark.experts import get_expert
+from benchmark.api import FitContext, SumoModel
+from benchmark.evaluate import evaluate_trajectory
+from benchmark.experts import demonstrations_for, get_expert, task_route_file
 from benchmark.learners.cfm import krauss_space
-from benchmark.plugins import FitContext, SumoModel
 from benchmark.scenario import build
 from benchmark.tasks import load_tasks
 from methods.cfm_rs import CFMRS

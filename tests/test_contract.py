@@ -37,19 +37,17 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from benchmark.api import FitContext, Method, SpeedPolicy, SumoModel
 from benchmark.plugins import (
     METHODS_DIR,
-    FitContext,
-    Method,
     PluginInfo,
-    SpeedPolicy,
-    SumoModel,
     _file_hash,
     discover,
     plugin_dependencies,
     validate_class,
 )
-from benchmark.run.plan import AVAILABLE_PROTOCOLS, plan
+from benchmark.protocols import protocol_names
+from benchmark.run.plan import plan
 from benchmark.run.spec import RunSpec
 from benchmark.run.sweep import sweep
 from benchmark.run.worker import execute
@@ -59,7 +57,7 @@ REPO = Path(__file__).resolve().parent.parent
 TEST_PLUGINS = Path(__file__).resolve().parent / "plugins_for_tests"
 TASK = "tiny/trajectory-v0"
 PROFILE = "smoke"
-KNOWN_PROTOCOLS = set(AVAILABLE_PROTOCOLS)
+KNOWN_PROTOCOLS = set(protocol_names())
 #: Evaluation bookkeeping, not a result: it differs between otherwise identical runs.
 NONDETERMINISTIC_METRICS = {"wall_time"}
 
@@ -278,7 +276,7 @@ def test_smoke_run_respects_sim_steps_budget(name: str, smoke_runs: Any) -> None
 def _fit(name: str, workdir: Path) -> tuple[Any, Any, Any]:
     """Fit the plugin on TASK at the smoke profile with a FitContext built as execute() does;
     return (policy, task, scenario)."""
-    from benchmark.evaluate import demonstrations_for, task_route_file
+    from benchmark.experts import demonstrations_for, task_route_file
     from benchmark.scenario import build
 
     info = _available(name)
@@ -312,7 +310,7 @@ def _check_speeds(name: str, a: Any, ids: list[str], v_max: float, where: str) -
 @pytest.mark.parametrize("name", PLUGIN_NAMES)
 def test_policy_actions_in_action_space(name: str, tmp_path: Path) -> None:
     from benchmark.env.core import TrafficSim
-    from benchmark.evaluate import task_route_file
+    from benchmark.experts import task_route_file
 
     pol, task, (scenario, demos) = _fit(name, tmp_path)
     if isinstance(pol, SumoModel):
@@ -413,7 +411,7 @@ BROKEN_SOURCES = {
     "syntax_error": "def oops(:\n",
     "two_classes": textwrap.dedent("""\
         from dataclasses import dataclass
-        from benchmark.plugins import Method
+        from benchmark.api import Method
         class A(Method):
             name = "Test-A"
         class B(Method):
@@ -457,7 +455,8 @@ def test_broken_plugins_are_listed_unavailable(tmp_path: Path) -> None:
     extra = discover(extra=[str(p) for p in sorted(methods_dir.glob("[!_]*.py"))])
     for name, info in PLUGINS.items():
         assert extra[name].available == info.available
-    from benchmark.plugins import PluginError, get_plugin
+    from benchmark.api import PluginError
+    from benchmark.plugins import get_plugin
 
     with pytest.raises(PluginError, match="unavailable"):
         get_plugin("raises_at_import", plugins)

@@ -23,9 +23,10 @@ import numpy as np
 import pytest
 import torch
 
+from benchmark.api import FitContext
 from benchmark.demos import Demonstrations
 from benchmark.env.core import FAR, FEATURE_NAMES, PAPER_FEATURES, feature_index
-from benchmark.plugins import FitContext, discover
+from benchmark.plugins import discover
 from methods.deepirl import DeepIRL, StateFeatures, _best_horizon
 
 torch.set_num_threads(1)
@@ -279,7 +280,8 @@ class _ConstantSpeed:
 
 @pytest.mark.sumo
 def test_ci_run_on_tiny_finishes_and_beats_standing_still(ci_run: Any) -> None:
-    from benchmark.evaluate import demonstrations_for, evaluate_trajectory
+    from benchmark.evaluate import evaluate_trajectory
+    from benchmark.experts import demonstrations_for
     from benchmark.scenario import build
     from benchmark.tasks import load_tasks
 
@@ -313,7 +315,7 @@ def test_ci_run_on_tiny_finishes_and_beats_standing_still(ci_run: Any) -> None:
 
 @pytest.mark.sumo
 def test_learned_reward_on_real_observations_is_finite_and_deterministic(tmp_path: Path) -> None:
-    from benchmark.evaluate import demonstrations_for, task_route_file
+    from benchmark.experts import demonstrations_for, task_route_file
     from benchmark.run.plan import plan
     from benchmark.scenario import build
     from benchmark.tasks import load_tasks

@@ -11,7 +11,8 @@ import pytest
 
 from benchmark.demos import DemonstrationError, Demonstrations, record
 from benchmark.env.core import N_FEATURES, TrafficSim
-from benchmark.experts import expert_route_file, get_expert
+from benchmark.experts import get_expert
+from benchmark.experts.sumo_model import expert_route_file
 from benchmark.metrics import trajectory_rmse
 
 

@@ -538,7 +538,8 @@ def test_signal_feature_is_the_state_the_next_step_meets(tiny_scenario: Scenario
     that will govern the next move, so a vehicle waiting at the line never moves off on an
     observed red (before the fix, HZ-3's demonstrations had 388 such rows)."""
     from benchmark.demos import record
-    from benchmark.experts import expert_route_file, get_expert
+    from benchmark.experts import get_expert
+    from benchmark.experts.sumo_model import expert_route_file
 
     rf = expert_route_file(tiny_scenario, get_expert("idm"))
     with _sim(tiny_scenario, seed=0, horizon=240.0, controlled=False, route_file=rf) as sim:

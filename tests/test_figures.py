@@ -272,7 +272,7 @@ def test_desired_speed_figure_draws_the_reward_module() -> None:
 
 
 def test_reward_recovery_tasks_draw_each_learned_reward_beside_the_truth(tmp_path: Path) -> None:
-    from benchmark.protocols import reward_grid
+    from benchmark.protocols.reward_recovery import reward_grid
 
     demos = SimpleDemos()
     runs = []
@@ -384,7 +384,15 @@ def test_rmse_figure_matches_the_metric(stored: tuple[Path, list[F.StoredRun]]) 
 
 
 def test_method_colors_are_stable() -> None:
-    assert F.method_color("PS-AIRL") == "#1f77b4"
+    # A plugin declares its colour (Method.color; PS-AIRL blue as in the paper's figure) and
+    # the report draws with the declared colours; a method without one gets a stable colour.
+    from benchmark.plugins import discover
+
+    colors = {name: info.meta()["color"] for name, info in discover().items()}
+    assert colors["PS-AIRL"] == "#1f77b4"
+    with F.plugin_colors(colors):
+        assert F.method_color("PS-AIRL") == "#1f77b4"
+        assert F.method_color("MA-GAIL") == colors["MA-GAIL"] != "#1f77b4"
     assert F.method_color("Some-New-Method") == F.method_color("Some-New-Method")
     assert F.EXPERT_COLOR == "#d62728"
 

@@ -22,6 +22,7 @@ import pytest
 from ngsim_synth import SCENE_VEHICLES, write_lankershim_scene
 
 import benchmark.ngsim_map as nm
+import benchmark.ngsim_map.routes as nm_routes
 from benchmark.demos import Demonstrations
 from benchmark.ngsim import DOWNLOAD_HELP, NGSIM_ENV_VAR, read_ngsim
 from benchmark.tasks import Task, load_tasks
@@ -75,7 +76,8 @@ def scene(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
 @pytest.fixture(autouse=True)
 def _private_cache(scene: dict[str, Any], monkeypatch: pytest.MonkeyPatch) -> None:
     # Mapping and demonstration caches of these tests live in tmp, never in .cache.
-    monkeypatch.setattr(nm, "CACHE_DIR", scene["cache"])
+    # Set where it is read: the package only re-exports names, a copy there is never seen.
+    monkeypatch.setattr(nm_routes, "CACHE_DIR", scene["cache"])
 
 
 @pytest.fixture(scope="module")
@@ -329,7 +331,7 @@ def test_end_to_end_demonstrations(scene: dict[str, Any], la: Any, task: Task,
                                    monkeypatch: pytest.MonkeyPatch) -> None:
     """Replay at 0.1 s in SUMO: validated demonstrations whose positions/speeds/actions are
     the record, the replay within REPLAY_TOL_M of it, cached on the second call."""
-    from benchmark.evaluate import demonstrations_for, task_route_file
+    from benchmark.experts import demonstrations_for, task_route_file
 
     monkeypatch.setenv(NGSIM_ENV_VAR, str(scene["path"]))
     demos = demonstrations_for(task, E2E_HORIZON, 7, scenario=la)
@@ -378,6 +380,20 @@ def test_end_to_end_demonstrations(scene: dict[str, Any], la: Any, task: Task,
         tid for tid, t in truth.items() if t["expect"] != "mapped"}
 
 
+def test_cache_keys_hash_the_code_that_makes_them() -> None:
+    # The mapping cache is keyed on the import closure of routes.py, the demonstrations on
+    # that of replay.py: every module that shapes them must be in it, or an edit there
+    # would not invalidate them.
+    from benchmark.versioning import module_closure
+
+    folder = Path(nm.__file__).resolve().parent
+    names = lambda f: {p.relative_to(folder.parent).as_posix()  # noqa: E731
+                       for p in module_closure(folder / f)}
+    assert {"ngsim.py", "ngsim_map/mapping.py", "ngsim_map/routes.py"} <= names("routes.py")
+    assert {"ngsim.py", "ngsim_map/mapping.py", "ngsim_map/routes.py", "ngsim_map/replay.py",
+            "demos.py", "env/core.py"} <= names("replay.py")
+
+
 def test_prepare_is_cached_per_file(scene: dict[str, Any], la: Any,
                                     monkeypatch: pytest.MonkeyPatch) -> None:
     first = nm.prepare(la, path=scene["path"])
@@ -420,7 +436,7 @@ def test_ngsim_expert_is_validated(task: Task, change: dict[str, Any], message: 
 
 def test_unavailable_without_the_file(task: Task, scene: dict[str, Any], tmp_path: Path,
                                       la: Any, monkeypatch: pytest.MonkeyPatch) -> None:
-    from benchmark.evaluate import demonstrations_for
+    from benchmark.experts import demonstrations_for
     from benchmark.ngsim import NgsimDataMissing
 
     monkeypatch.delenv(NGSIM_ENV_VAR, raising=False)

@@ -87,8 +87,9 @@ def test_mean_reward_averages_per_vehicle_first() -> None:
 def test_rank_correlation_of_the_true_reward_is_one(tiny_scenario) -> None:
     from benchmark.demos import record
     from benchmark.env.core import TrafficSim
-    from benchmark.experts import expert_route_file, get_expert
-    from benchmark.protocols import reward_grid, reward_rank_correlation
+    from benchmark.experts import get_expert
+    from benchmark.experts.sumo_model import expert_route_file
+    from benchmark.protocols.reward_recovery import reward_grid, reward_rank_correlation
     from benchmark.reward import handcrafted_reward
 
     sim = TrafficSim(tiny_scenario, seed=1, horizon=120, controlled=False,
@@ -148,7 +149,7 @@ def test_residual_expert_starts_at_the_greedy_speed_and_stays_feasible(tiny_scen
 
     from benchmark.env.core import TrafficSim
     from benchmark.learners.learned import BetaSpeedPolicy
-    from benchmark.protocols import _expert_policy
+    from benchmark.learners.reward_rl import expert_policy as _expert_policy
     from benchmark.tasks import Dynamics
 
     sim = TrafficSim(tiny_scenario, seed=0, horizon=40.0, controlled=False)
@@ -217,7 +218,7 @@ def test_greedy_prior_maximises_the_reward_of_the_next_state() -> None:
     current state's v_des of 8.5; on a free road it accelerates as hard as allowed; before a
     red line it comes to a stop in front of it."""
     from benchmark.env.core import N_FEATURES
-    from benchmark.protocols import _action_space
+    from benchmark.learners.reward_rl import action_space_for as _action_space
     from benchmark.tasks import Dynamics
 
     # obs_dim of one one-hot lane and the physical features.

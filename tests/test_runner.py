@@ -508,7 +508,7 @@ def test_prepare_task_trains_with_one_torch_thread(monkeypatch: pytest.MonkeyPat
     # results change with its thread count, and prepare workers are fresh processes.
     import torch
 
-    from benchmark import evaluate, protocols
+    from benchmark.experts.reward_optimal import RewardOptimalExpert
     from benchmark.run.worker import prepare_task
 
     seen: list[int] = []
@@ -516,8 +516,8 @@ def test_prepare_task_trains_with_one_torch_thread(monkeypatch: pytest.MonkeyPat
     def record(*args: Any, **kwargs: Any) -> None:  # stands in for the (slow) training
         seen.append(torch.get_num_threads())
 
-    monkeypatch.setattr(evaluate, "demonstrations_for", record)
-    monkeypatch.setattr(protocols, "learned_expert", record)
+    monkeypatch.setattr(RewardOptimalExpert, "demonstrations", record)
+    monkeypatch.setattr(RewardOptimalExpert, "policy", record)
     before = torch.get_num_threads()
     try:
         torch.set_num_threads(2)

@@ -350,8 +350,8 @@ def test_unknown_expert(in_tmp: Path) -> None:
     err = error_of(edit("expert: idm", "expert: imd"))
     assert str(err) == (
         "tasks.yaml:17: tasks.hz1/trajectory-v0.expert: unknown expert 'imd'; "
-        "did you mean 'idm'? Valid experts: idm, idm-hetero, krauss-sanity, reward-optimal, "
-        "ngsim"
+        "did you mean 'idm'? Valid experts: idm, idm-hetero, krauss-sanity, ngsim, "
+        "reward-optimal"
     )
 
 

@@ -20,8 +20,10 @@ import difflib
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from benchmark.demos import Demonstrations
 from benchmark.experts.base import EXPERT_KINDS, Expert
 from benchmark.registry import RegistryError, entry_modules
+from benchmark.scenario import Scenario, build
 
 if TYPE_CHECKING:
     from benchmark.tasks import Task
@@ -74,10 +76,22 @@ def expert_for(task: Task) -> Expert:
     return get_expert(task.expert)
 
 
+def demonstrations_for(task: Task, horizon: float, seed: int, *, scenario: Scenario | None = None,
+                       cache: Path | None = None) -> Demonstrations:
+    """The task's demonstrations at a horizon (its expert's; recorded once, cached)."""
+    scenario = scenario or build(task.dataset)
+    return expert_for(task).demonstrations(task, horizon, seed, scenario=scenario, cache=cache)
+
+
+def task_route_file(task: Task, scenario: Scenario) -> Path | None:
+    """The route file of the task's expert run (None where a policy drives the base routes)."""
+    return expert_for(task).route_file(task, scenario)
+
+
 def reset_registry() -> None:
     """Forget the loaded experts (tests that change ``LEARNSIM_EXPERT_PATH``)."""
     _cache.clear()
 
 
-__all__ = ["EXPERT_KINDS", "EXPERT_PATH_ENV", "Expert", "expert_for", "expert_names",
-           "experts", "get_expert", "reset_registry"]
+__all__ = ["EXPERT_KINDS", "EXPERT_PATH_ENV", "Expert", "demonstrations_for", "expert_for",
+           "expert_names", "experts", "get_expert", "reset_registry", "task_route_file"]

@@ -25,7 +25,6 @@ import torch
 from benchmark.api import SumoModel
 from benchmark.demos import Demonstrations, record
 from benchmark.env.make import make_sim
-from benchmark.evaluate import evaluate_reward
 from benchmark.experts.base import Expert
 from benchmark.experts.sumo_model import EXPERTS as SUMO_EXPERTS
 from benchmark.learners.learned import BetaSpeedPolicy, fit_bc, policy_actions
@@ -39,6 +38,7 @@ from benchmark.learners.reward_rl import (
     expert_policy,
     train_on_true_reward,
 )
+from benchmark.reward import evaluate_reward
 from benchmark.scenario import CACHE_ROOT, Scenario
 from benchmark.tasks import Task
 from benchmark.versioning import closure_hash

@@ -27,7 +27,6 @@ import torch
 
 from benchmark.env.core import N_FEATURES
 from benchmark.env.make import make_sim
-from benchmark.evaluate import evaluate_reward
 from benchmark.learners.action import SpeedWindow, action_space, make_window
 from benchmark.learners.learned import BetaSpeedPolicy, policy_env
 from benchmark.learners.nets import BetaPolicy
@@ -36,6 +35,7 @@ from benchmark.reward import (
     RED_LIGHT_PENALTY,
     STOP_MARGIN,
     HandcraftedReward,
+    evaluate_reward,
     obstacle,
     reward_from,
 )

@@ -101,6 +101,9 @@ class Protocol:
         const_vmax_badge: Flag learned methods that do not beat Const-Vmax (what a safety
             layer gives a policy for free) on its tasks.
         uses_transfer_dynamics: Its tasks state ``transfer_dynamics`` (others may not).
+        figures: Figures its task pages get beyond every task's (``"reward_heatmaps"``: the
+            true and learned rewards over speed x gap; ``"expert_quality"``: notes on the
+            learned expert's check).
     """
 
     name: str
@@ -112,6 +115,7 @@ class Protocol:
     table: PaperTable | None = None
     const_vmax_badge: bool = False
     uses_transfer_dynamics: bool = False
+    figures: tuple[str, ...] = ()
 
     def check(self, task: Task) -> list[tuple[str, str]]:
         """Problems of a task of this protocol, as ``(message, field)`` pairs."""

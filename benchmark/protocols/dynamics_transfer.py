@@ -16,10 +16,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from benchmark.evaluate import evaluate_reward, with_one_step
+from benchmark.evaluate import with_one_step
 from benchmark.learners.learned import BetaSpeedPolicy
 from benchmark.learners.reward_rl import clone_policy, train_on_true_reward, train_reward_policy
 from benchmark.protocols.base import Evaluation, PaperTable, Protocol, ProtocolRun
+from benchmark.reward import evaluate_reward
 from benchmark.tasks import Task
 
 
@@ -83,4 +84,5 @@ PROTOCOL = DynamicsTransferProtocol(
         "dynamics.",
     ),
     uses_transfer_dynamics=True,
+    figures=("expert_quality",),
 )

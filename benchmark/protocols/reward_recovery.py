@@ -20,9 +20,9 @@ import numpy as np
 from scipy.stats import spearmanr
 
 from benchmark.env.core import feature_index
-from benchmark.evaluate import evaluate_reward, with_one_step
+from benchmark.evaluate import with_one_step
 from benchmark.protocols.base import Evaluation, PaperTable, Protocol, ProtocolRun
-from benchmark.reward import handcrafted_reward
+from benchmark.reward import evaluate_reward, handcrafted_reward
 
 
 @dataclass(frozen=True)
@@ -103,4 +103,5 @@ PROTOCOL = RewardRecoveryProtocol(
         "Reward recovery (paper Table 2): reward achieved under the hand-crafted reward "
         "function; a higher reward indicates better imitation of the expert.",
     ),
+    figures=("reward_heatmaps", "expert_quality"),
 )

@@ -16,19 +16,21 @@ import pandas as pd
 
 from benchmark.control import CONTROLS, DEFAULT_CONTROL
 from benchmark.datasets import DATASETS
+from benchmark.protocols import protocols
 
 #: Text of a cell without a value.
 MISSING = "--"
 
-#: Order in which protocols (and so task sections) appear.
-PROTOCOL_ORDER: tuple[str, ...] = ("trajectory", "reward-recovery", "dynamics-transfer")
+def protocol_order() -> tuple[str, ...]:
+    """Order in which protocols (and so task sections) appear: the registry's."""
+    return tuple(protocols())
 
-#: Human titles of the protocols.
-PROTOCOL_TITLES: dict[str, str] = {
-    "trajectory": "Trajectory simulation",
-    "reward-recovery": "Reward recovery",
-    "dynamics-transfer": "Dynamics transfer",
-}
+
+def protocol_title(name: str) -> str:
+    """Human title of a protocol (its registry entry's), or the name itself if unknown."""
+    p = protocols().get(name)
+    return p.title if p is not None else (name or "unknown protocol")
+
 
 #: Control semantics of a task, in the order their groups appear (:mod:`benchmark.control`:
 #: ``ceiling`` is the paper's, ``direct`` goes beyond it). A task without a ``control`` key
@@ -275,7 +277,8 @@ def task_sort_key(tasks_meta: Meta, task_id: str) -> tuple[int, int, tuple[int, 
     """Control order (ceiling first), protocol order, the paper's dataset order, the id."""
     meta = tasks_meta.get(task_id, {})
     protocol = str(meta.get("protocol", ""))
-    p_rank = PROTOCOL_ORDER.index(protocol) if protocol in PROTOCOL_ORDER else len(PROTOCOL_ORDER)
+    order = protocol_order()
+    p_rank = order.index(protocol) if protocol in order else len(order)
     return (control_rank(task_control(tasks_meta, task_id)), p_rank,
             dataset_rank(str(meta.get("dataset", ""))), task_id)
 

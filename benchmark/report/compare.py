@@ -50,6 +50,7 @@ from benchmark.report.common import (
     format_value,
     order_methods,
     paper_dataset_name,
+    protocol_title,
     task_available,
     task_control,
     task_sort_key,
@@ -334,7 +335,7 @@ def build_comparison(
     # The paper's own comparison keeps its names; the direct-control one is suffixed so both
     # can sit side by side (files, labels, anchors).
     suffix = "" if control == "ceiling" else f"-{control}"
-    title = f"Table {table.number}: {_TITLES.get(table.protocol, table.protocol)}"
+    title = f"Table {table.number}: {protocol_title(table.protocol).lower()}"
     return ComparisonTable(
         number=table.number,
         control=control,
@@ -367,11 +368,6 @@ _DIRECT_NOTE = (
     "checks off; beyond the paper), not the paper's semantics."
 )
 
-_TITLES = {
-    "trajectory": "trajectory simulation",
-    "reward-recovery": "reward recovery",
-    "dynamics-transfer": "dynamics transfer",
-}
 
 
 def build_comparisons(

@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchmark.env.core import feature_index
 from benchmark.api import FitContext, Method
+from benchmark.env.core import feature_index
 
 
 class _Policy:
