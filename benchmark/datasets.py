@@ -33,6 +33,9 @@ class DatasetSpec:
         sha256: Expected sha256 per file name.
         description: One line for listings.
         source: Short credit line (full detail in the folder's PROVENANCE.md).
+        simulator: ``"sumo"`` (CityFlow files converted to SUMO), or ``"toy"``: ``roadnet`` is
+            a toy network and ``flow`` a SUMO route file, simulated by the pure-numpy test
+            double :mod:`benchmark.env.toy` (never a benchmark result).
     """
 
     id: str
@@ -43,6 +46,7 @@ class DatasetSpec:
     sha256: dict[str, str] = field(default_factory=dict)
     description: str = ""
     source: str = ""
+    simulator: str = "sumo"
 
     @property
     def path(self) -> Path:
@@ -160,6 +164,17 @@ DATASETS: dict[str, DatasetSpec] = {
              "flow.json": "bc56ff3c66448ad94236db7bb2ae62184a1e2a4d90ac4b371fbc19563262f298"},
             "Synthetic 1x1 test scenario (this project), 4 min, 80 vehicles",
             "LearnSim Bench (synthetic, benchmark/synthetic.py)",
+        ),
+        DatasetSpec(
+            # Not a benchmark dataset: the scenario of the toy simulation, a test double
+            # (benchmark/env/toy.py) that lets the contract suite run without SUMO.
+            "toy", "", "toy", "network.json", "routes.rou.xml",
+            {"network.json": "53db778d3124dd6d86618e139fd1c8809fd3b7f07db817db7fe321eaf81a9626",
+             "routes.rou.xml":
+                 "770ec57c0c48fe1c237dad14facdd994447e9d503a08c2c05e9d3c134ae29468"},
+            "Synthetic 3-edge chain for the toy simulation (tests only, no SUMO), 30 vehicles",
+            "LearnSim Bench (synthetic, datasets/toy/PROVENANCE.md)",
+            simulator="toy",
         ),
     ]
 }

@@ -36,17 +36,21 @@ class Scenario:
         folder: Build folder with ``net.net.xml``, ``routes.rou.xml``, ``tl_mapping.json``.
         key: Cache key (sha256 prefix of inputs + converter + SUMO version).
         summary: Counts from the conversion (nodes, signals, roads, lanes, vehicles, ...).
+        simulator: What simulates it (``benchmark.env.make.make_sim`` dispatches on it):
+            ``"sumo"`` (converted and native networks), or ``"toy"`` (the pure-numpy test
+            double of :mod:`benchmark.env.toy`; its network is ``network.json``).
     """
 
     id: str
     folder: Path
     key: str
     summary: dict[str, Any]
+    simulator: str = "sumo"
 
     @property
     def net_file(self) -> Path:
-        """The SUMO network."""
-        return self.folder / "net.net.xml"
+        """The network: SUMO's ``net.net.xml``, or a toy scenario's ``network.json``."""
+        return self.folder / ("network.json" if self.simulator == "toy" else "net.net.xml")
 
     @property
     def route_file(self) -> Path:
@@ -108,9 +112,15 @@ def build_from_files(name: str, roadnet: Path, flow: Path, *, cache: Path | None
 
 
 def build(dataset_id: str, *, force: bool = False) -> Scenario:
-    """Verify a registered dataset's checksums and return its (cached) SUMO build."""
+    """Verify a registered dataset's checksums and return its (cached) SUMO build (for a
+    toy dataset: its toy build, which needs no SUMO)."""
     spec: DatasetSpec = get_dataset(dataset_id)
     spec.verify()
+    if spec.simulator == "toy":
+        from benchmark.env.toy import build_toy
+
+        return build_toy(spec.id, spec.roadnet_path, spec.flow_path,
+                         cache=CACHE_ROOT / "scenarios", force=force)
     return build_from_files(spec.id, spec.roadnet_path, spec.flow_path, force=force)
 
 
@@ -204,8 +214,13 @@ def validate(scenario: Scenario, *, seed: int = 0, max_time: float | None = None
     """Run a scenario with SUMO's own driving until every vehicle arrived, and check it.
 
     Checks: every vehicle is inserted and arrives, no teleports, no collisions (junctions
-    included), and lane and edge-pair link counts match the CityFlow source.
+    included), and lane and edge-pair link counts match the CityFlow source. A toy scenario
+    is driven by the toy simulation instead (:func:`benchmark.env.toy.validate_toy`).
     """
+    if scenario.simulator == "toy":
+        from benchmark.env.toy import validate_toy
+
+        return validate_toy(scenario, seed=seed, max_time=max_time)
     ls = _sumo.libsumo()
     n_veh = int(scenario.summary["vehicles"])
     cap = max_time or 20000.0
