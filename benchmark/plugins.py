@@ -155,12 +155,14 @@ class FitContext:
                  accel: float | None = None, decel: float | None = None,
                  reward_fn: Any = None, record: bool = False) -> Any:
         """A controlled :class:`~benchmark.env.core.TrafficSim` for training, on the task's
-        scenario and dynamics, whose steps are charged to this run."""
-        from benchmark.env.core import TrafficSim
+        scenario and dynamics, whose steps are charged to this run (the scenario's own
+        simulation class: SUMO, or the toy test double)."""
+        from benchmark.env.make import sim_class
 
         ctx = self
+        base: Any = sim_class(self.scenario)
 
-        class _Charged(TrafficSim):
+        class _Charged(base):  # type: ignore[misc, valid-type]
             def _advance(self) -> list[str]:  # type: ignore[override]
                 ctx.sim_steps_used += 1
                 return super()._advance()

@@ -496,7 +496,9 @@ def disk_full_message(exc: BaseException, where: Path) -> str:
 
 def _explain(exc: BaseException, stage: str, scenario: Any) -> BaseException:
     """A clearer exception for a failed run, chained to the original, or ``exc`` itself."""
-    if scenario is not None and stage in ("demonstrations", "fit", "evaluate"):
+    # Only a SUMO network can be damaged in a way SUMO explains (a toy scenario has none).
+    if (scenario is not None and getattr(scenario, "simulator", "sumo") == "sumo"
+            and stage in ("demonstrations", "fit", "evaluate")):
         problem = network_problem(scenario.net_file)
         if problem:
             return _chain(ScenarioLoadError(
