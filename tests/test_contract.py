@@ -6,8 +6,10 @@ file in ``methods/`` is tested with no other change. For each plugin:
 * it is available (an unavailable plugin makes a failing test that shows its import error);
 * its class attributes are valid: name, description, known protocols, ``Params`` a dataclass
   whose every field is documented, valid smoke overrides;
-* a smoke run on ``tiny/trajectory-v0`` (``benchmark.runner.execute`` on a planned RunSpec,
-  into ``tmp_path``) finishes;
+* a smoke run (``benchmark.runner.execute`` on a planned RunSpec, into ``tmp_path``) finishes,
+  on two tasks: ``toy/trajectory-v0`` of the pure-numpy toy simulation (``tests/toy_tasks.yaml``,
+  :mod:`benchmark.env.toy`: no SUMO, seconds; what ``nox -s quick`` checks) and SUMO's
+  ``tiny/trajectory-v0`` (marked ``sumo``);
 * its policy's actions on real observations lie in ``[0, v_max]`` (a SpeedPolicy), or it is
   a SumoModel;
 * the same RunSpec executed twice gives identical metrics.
@@ -55,6 +57,16 @@ from benchmark.tasks import load_tasks
 REPO = Path(__file__).resolve().parent.parent
 TEST_PLUGINS = Path(__file__).resolve().parent / "plugins_for_tests"
 TASK = "tiny/trajectory-v0"
+#: The toy simulation's tasks (a test double of the SUMO environment; not in tasks.yaml).
+TOY_TASKS = Path(__file__).resolve().parent / "toy_tasks.yaml"
+#: Where the smoke-run checks run: ``toy`` (no SUMO) and ``tiny`` (SUMO): (task id, tasks file).
+CONTRACT_TASKS: dict[str, tuple[str, Path | None]] = {
+    "toy": ("toy/trajectory-v0", TOY_TASKS),
+    "tiny": (TASK, None),
+}
+#: ``where`` parameter of the smoke-run checks; only the SUMO task needs SUMO.
+ON_TASK = [pytest.param("toy", id="toy"),
+           pytest.param("tiny", id="tiny", marks=pytest.mark.sumo)]
 PROFILE = "smoke"
 KNOWN_PROTOCOLS = set(AVAILABLE_PROTOCOLS)
 #: Evaluation bookkeeping, not a result: it differs between otherwise identical runs.
@@ -72,13 +84,15 @@ def _available(name: str) -> PluginInfo:
     return info
 
 
-def _spec(name: str, results: Path) -> RunSpec:
-    """The smoke RunSpec of ``name`` on TASK, planned as the runner plans it."""
+def _spec(name: str, results: Path, where: str = "tiny") -> RunSpec:
+    """The smoke RunSpec of ``name`` on the ``where`` task (:data:`CONTRACT_TASKS`), planned as
+    the runner plans it."""
     info = _available(name)
     if "trajectory" not in info.cls.protocols:
         pytest.skip(f"{name} does not take part in the trajectory protocol")
-    runs, skipped = plan(load_tasks(), PLUGINS, profile=PROFILE, tasks=[TASK], methods=[name],
-                         results=results)
+    task_id, tasks_path = CONTRACT_TASKS[where]
+    runs, skipped = plan(load_tasks(tasks_path), PLUGINS, profile=PROFILE, tasks=[task_id],
+                         methods=[name], results=results)
     assert len(runs) == 1, (runs, skipped)
     return runs[0].spec
 
@@ -97,16 +111,17 @@ def _restore_process_state(restore_process_state: None) -> None:
 
 @pytest.fixture(scope="module")
 def smoke_runs(tmp_path_factory: pytest.TempPathFactory) -> Any:
-    """``get(name, k)``: manifest and folder of the k-th execution (0 or 1) of the plugin's
-    smoke RunSpec; each is executed once per session, into its own results root."""
+    """``get(name, k, where)``: manifest and folder of the k-th execution (0 or 1) of the
+    plugin's smoke RunSpec on the ``where`` task; each is executed once per session, into its
+    own results root."""
     root = tmp_path_factory.mktemp("contract")
-    done: dict[tuple[str, int], tuple[dict[str, Any], Path]] = {}
+    done: dict[tuple[str, int, str], tuple[dict[str, Any], Path]] = {}
 
-    def get(name: str, k: int = 0) -> tuple[dict[str, Any], Path]:
-        if (name, k) not in done:
-            spec = _spec(name, root / f"exec{k}")
-            done[(name, k)] = (execute(spec), Path(spec.run_dir))
-        return done[(name, k)]
+    def get(name: str, k: int = 0, where: str = "tiny") -> tuple[dict[str, Any], Path]:
+        if (name, k, where) not in done:
+            spec = _spec(name, root / f"exec{k}", where)
+            done[(name, k, where)] = (execute(spec), Path(spec.run_dir))
+        return done[(name, k, where)]
 
     return get
 
@@ -244,14 +259,14 @@ def test_smoke_overrides_are_valid(name: str) -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# Smoke run, actions, determinism (real SUMO)
+# Smoke run, actions, determinism (on the toy simulation, and on real SUMO)
 # ---------------------------------------------------------------------------------------------
 
 
-@pytest.mark.sumo
+@pytest.mark.parametrize("where", ON_TASK)
 @pytest.mark.parametrize("name", PLUGIN_NAMES)
-def test_smoke_run_finishes(name: str, smoke_runs: Any) -> None:
-    man, run_dir = smoke_runs(name, 0)
+def test_smoke_run_finishes(name: str, where: str, smoke_runs: Any) -> None:
+    man, run_dir = smoke_runs(name, 0, where)
     assert man["status"] == "finished", f"{name}: {man.get('error')}\n{man.get('traceback', '')}"
     stored = (run_dir / "manifest.json").read_text()
     assert '"status": "finished"' in stored
@@ -262,25 +277,26 @@ def test_smoke_run_finishes(name: str, smoke_runs: Any) -> None:
     assert (run_dir / "trajectory.npz").is_file()
 
 
-@pytest.mark.sumo
+@pytest.mark.parametrize("where", ON_TASK)
 @pytest.mark.parametrize("name", PLUGIN_NAMES)
-def test_smoke_run_respects_sim_steps_budget(name: str, smoke_runs: Any) -> None:
-    man, _ = smoke_runs(name, 0)
+def test_smoke_run_respects_sim_steps_budget(name: str, where: str, smoke_runs: Any) -> None:
+    man, _ = smoke_runs(name, 0, where)
     assert man["status"] == "finished", man.get("error")
     budget = man["resolved_profile"]["sim_steps"]
     assert 0 <= man["sim_steps_train"] <= budget, \
         f"{name} spent {man['sim_steps_train']} training steps, budget {budget}"
 
 
-def _fit(name: str, workdir: Path) -> tuple[Any, Any, Any]:
-    """Fit the plugin on TASK at the smoke profile with a FitContext built as execute() does;
-    return (policy, task, scenario)."""
+def _fit(name: str, workdir: Path, where: str = "tiny") -> tuple[Any, Any, Any]:
+    """Fit the plugin on the ``where`` task at the smoke profile with a FitContext built as
+    execute() does; return (policy, task, scenario)."""
     from benchmark.evaluate import demonstrations_for, task_route_file
     from benchmark.scenario import build
 
     info = _available(name)
-    spec = _spec(name, workdir / "results")
-    task = load_tasks().get(TASK)
+    spec = _spec(name, workdir / "results", where)
+    task_id, tasks_path = CONTRACT_TASKS[where]
+    task = load_tasks(tasks_path).get(task_id)
     prof = task.profile(PROFILE)
     scenario = build(task.dataset)
     demos = demonstrations_for(task, prof.horizon, spec.seeds["demo"], scenario=scenario)
@@ -305,13 +321,13 @@ def _check_speeds(name: str, a: Any, ids: list[str], v_max: float, where: str) -
     return np.clip(arr, 0.0, v_max)
 
 
-@pytest.mark.sumo
+@pytest.mark.parametrize("where", ON_TASK)
 @pytest.mark.parametrize("name", PLUGIN_NAMES)
-def test_policy_actions_in_action_space(name: str, tmp_path: Path) -> None:
-    from benchmark.env.core import TrafficSim
+def test_policy_actions_in_action_space(name: str, where: str, tmp_path: Path) -> None:
+    from benchmark.env.make import make_sim
     from benchmark.evaluate import task_route_file
 
-    pol, task, (scenario, demos) = _fit(name, tmp_path)
+    pol, task, (scenario, demos) = _fit(name, tmp_path, where)
     if isinstance(pol, SumoModel):
         assert isinstance(pol.model, str) and pol.model
         assert all(isinstance(k, str) and isinstance(v, int | float | str)
@@ -328,10 +344,11 @@ def test_policy_actions_in_action_space(name: str, tmp_path: Path) -> None:
         ids = [vids[i] for i in demos.vehicle[rows]]
         _check_speeds(name, pol.act(np.array(demos.obs[rows]), ids), ids, v_max, f"demos t={t:g}")
     # ... and the policy's own closed-loop rollout on the evaluation scenario.
-    sim = TrafficSim(scenario, seed=1234, horizon=task.profile(PROFILE).horizon,
-                     step_length=task.step_length, accel=task.dynamics.accel,
-                     decel=task.dynamics.decel, controlled=True,
-                     route_file=task_route_file(task, scenario), record=False)
+    sim = make_sim(scenario, seed=1234, horizon=task.profile(PROFILE).horizon,
+                   step_length=task.step_length, accel=task.dynamics.accel,
+                   decel=task.dynamics.decel, controlled=True,
+                   route_file=task_route_file(task, scenario), record=False,
+                   control=task.control)
     steps = acted = 0
     try:
         ids, obs = sim.reset()
@@ -347,10 +364,10 @@ def test_policy_actions_in_action_space(name: str, tmp_path: Path) -> None:
     assert steps > 0 and acted > 0
 
 
-@pytest.mark.sumo
+@pytest.mark.parametrize("where", ON_TASK)
 @pytest.mark.parametrize("name", PLUGIN_NAMES)
-def test_same_seed_gives_identical_metrics(name: str, smoke_runs: Any) -> None:
-    (m0, d0), (m1, d1) = smoke_runs(name, 0), smoke_runs(name, 1)
+def test_same_seed_gives_identical_metrics(name: str, where: str, smoke_runs: Any) -> None:
+    (m0, d0), (m1, d1) = smoke_runs(name, 0, where), smoke_runs(name, 1, where)
     assert m0["status"] == m1["status"] == "finished", (m0.get("error"), m1.get("error"))
     assert d0 != d1 and m0["config_hash"] == m1["config_hash"] and m0["seeds"] == m1["seeds"]
     f0, f1 = _metric_frame(d0), _metric_frame(d1)
@@ -369,8 +386,8 @@ def test_same_seed_gives_identical_metrics(name: str, smoke_runs: Any) -> None:
 # ---------------------------------------------------------------------------------------------
 
 
-@pytest.mark.sumo
-def test_adding_a_method_is_one_new_file(tmp_path: Path) -> None:
+@pytest.mark.parametrize("where", ON_TASK)
+def test_adding_a_method_is_one_new_file(tmp_path: Path, where: str) -> None:
     methods_dir = tmp_path / "methods"
     methods_dir.mkdir()
     src = (TEST_PLUGINS / "headway_driver.py").read_text()
@@ -389,8 +406,9 @@ def test_adding_a_method_is_one_new_file(tmp_path: Path) -> None:
     assert "Test-Headway" not in PLUGINS  # nothing outside the folder knows about it
 
     # The default sweep (no --methods) includes it, and the runner runs and evaluates it.
-    runs, skipped = plan(load_tasks(), plugins, profile=PROFILE, tasks=[TASK], methods=None,
-                         results=tmp_path / "results")
+    task_id, tasks_path = CONTRACT_TASKS[where]
+    runs, skipped = plan(load_tasks(tasks_path), plugins, profile=PROFILE, tasks=[task_id],
+                         methods=None, results=tmp_path / "results")
     assert [r.spec.method for r in runs] == ["Test-Headway"] and not skipped
     assert runs[0].state == "todo"
     res = sweep(runs, jobs=1)
