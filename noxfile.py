@@ -6,6 +6,8 @@
     nox -s benchmark -- --profile paper --jobs 2     the full benchmark, every task (hours)
     nox -s tables                 re-render reports/ from stored results (no training)
     nox -s tests                  the test suite (what CI runs)
+    nox -s quick                  the contract suite on the toy simulation, in a venv without
+                                  SUMO (seconds once the venv exists)
     nox -s regression             run the ci profile and compare with committed references
     nox -s perf                   speed benchmarks (env step vs SUMO's; PS-AIRL vs the env)
     nox -s lint                   ruff
@@ -17,6 +19,9 @@ nothing. torch is pinned to 2.13.0, the CPU build that lies on this project's ma
 from __future__ import annotations
 
 import os
+import re
+import tomllib
+from pathlib import Path
 
 import nox
 
@@ -37,6 +42,50 @@ def tests(session: nox.Session) -> None:
     _install(session)
     # pytest exits 5 when it collected no test: nox treats every non-zero exit as a failure.
     session.run("python", "-m", "pytest", "-q", "-p", "no:cacheprovider", *session.posargs)
+
+
+#: The simulator's distributions (pyproject pins them): `quick` installs everything else.
+SUMO_PACKAGES = frozenset({"eclipse-sumo", "libsumo", "sumolib"})
+#: What `quick` tests by default: every plugin's contract on the toy simulation, and the toy.
+QUICK_TESTS = ("tests/test_contract.py", "tests/test_toy.py")
+
+
+def _requirement_name(req: str) -> str:
+    """The normalised distribution name of a PEP 508 requirement (``"Ray[default]>=2"`` -> ``ray``)."""
+    return re.split(r"[\s\[<>=!~;@]", req.strip(), maxsplit=1)[0].lower().replace("_", "-")
+
+
+def _requirements_without_sumo() -> list[str]:
+    """The project's dependencies less SUMO's, plus pytest, read from pyproject.toml (so they
+    cannot drift from what `pip install -e .` installs)."""
+    project = tomllib.loads(Path("pyproject.toml").read_text())["project"]
+    dev = [r for r in project["optional-dependencies"]["dev"] if _requirement_name(r) == "pytest"]
+    return [r for r in [*project["dependencies"], *dev]
+            if _requirement_name(r) not in SUMO_PACKAGES]
+
+
+@nox.session
+def quick(session: nox.Session) -> None:
+    """The contract suite on the toy simulation (benchmark/env/toy.py), in a venv without SUMO:
+    proves the harness and every plugin run where libsumo is not installed."""
+    session.install("torch==2.13.0")
+    session.install(*_requirements_without_sumo())
+    # --no-deps: the project's own metadata would pull eclipse-sumo, libsumo and sumolib in.
+    session.install("--no-deps", "-e", ".")
+    session.run("python", "-c", (
+        "import importlib\n"
+        "for name in ('libsumo', 'sumolib', 'traci', 'sumo'):\n"
+        "    try:\n"
+        "        importlib.import_module(name)\n"
+        "    except ImportError:\n"
+        "        continue\n"
+        "    raise SystemExit(f'{name} is importable in the quick venv: it must run without SUMO')\n"
+        "print('SUMO is not installed here, as intended')\n"))
+    # `-m "not sumo"`: the SUMO twins of the toy checks are deselected, not listed as skipped.
+    # pytest exits 5 when no test was collected or all were deselected; nox fails a session on
+    # any non-zero exit, so a quick run that tested nothing fails.
+    session.run("python", "-m", "pytest", "-q", "-p", "no:cacheprovider", "-m", "not sumo",
+                *(session.posargs or QUICK_TESTS))
 
 
 @nox.session
