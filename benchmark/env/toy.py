@@ -622,9 +622,10 @@ class ToySim:
             v_new = self._next_speeds(idx)
             x_old = self._x[idx]
             x_new = x_old + v_new * dt  # SUMO's Euler update moves a vehicle by its new speed
-            # Red-light crossings: the front passed a stop line whose state governed the step.
+            # Red-light crossings: the front passed a stop line that was red during the step
+            # (the state observed at its start is the one that governs it).
             line = self._dyn["line_x"]
-            crossed = np.isfinite(line) & (x_new > line) & (self._dyn["gov_state"] == 0)
+            crossed = np.isfinite(line) & (x_new > line) & (self._dyn["stop_state"] == 0)
             crossed_red[idx[crossed]] = True
             st.red_light_violations += int(crossed.sum())
             self._v[idx] = v_new
@@ -770,7 +771,7 @@ class ToySim:
             feats[:, 13] = gives_way
         self._dyn = {"gap": gap, "lead_v": lead_v, "limit": limit, "next_limit": next_limit,
                      "to_end": to_end, "stop_dist": np.where(has_sig, to_end, np.inf),
-                     "stop_state": stop_state, "line_x": line_x, "gov_state": stop_state}
+                     "stop_state": stop_state, "line_x": line_x}
         self._ids = [self.vehicle_ids[i] for i in idx.tolist()]
         self._vidx = idx
         self._obs = obs
