@@ -47,6 +47,7 @@ import numpy as np
 
 from benchmark.demos import Demonstrations
 from benchmark.env.core import TrafficSim
+from benchmark.env.make import sim_class
 from benchmark.experts import expert_for
 from benchmark.metrics import trajectory_rmse
 from benchmark.scenario import Scenario
@@ -168,10 +169,12 @@ class FitContext:
                  accel: float | None = None, decel: float | None = None,
                  reward_fn: Any = None, record: bool = False) -> TrafficSim:
         """A controlled :class:`~benchmark.env.core.TrafficSim` for training, on the task's
-        scenario and dynamics, whose steps are charged to this run."""
+        scenario and dynamics, whose steps are charged to this run (the scenario's own
+        simulation class: SUMO, or the toy test double)."""
         ctx = self
+        base: Any = sim_class(self.scenario)
 
-        class _Charged(TrafficSim):
+        class _Charged(base):  # type: ignore[misc, valid-type]
             def _advance(self) -> list[str]:  # type: ignore[override]
                 ctx.sim_steps_used += 1
                 return super()._advance()
