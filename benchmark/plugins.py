@@ -87,8 +87,11 @@ def _file_hash(path: Path) -> str:
     invalidate the stored runs of every plugin that uses it, though their files did not
     change.
     """
+    deps = plugin_dependencies(path)
+    if len(deps) == 1:  # imports no project module: the plain sha256 of the file
+        return hashlib.sha256(deps[0].read_bytes()).hexdigest()
     h = hashlib.sha256()
-    for dep in plugin_dependencies(path):
+    for dep in deps:
         h.update(dep.name.encode() + b"\0" + hashlib.sha256(dep.read_bytes()).digest())
     return h.hexdigest()
 

@@ -41,7 +41,6 @@ import pytest
 
 from benchmark.api import FitContext, Method, SpeedPolicy, SumoModel
 from benchmark.plugins import (
-    METHODS_DIR,
     PluginInfo,
     _file_hash,
     discover,
@@ -152,24 +151,39 @@ def test_plugin_is_available(name: str) -> None:
         assert info.file_hash != hashlib.sha256(Path(info.source).read_bytes()).hexdigest()
 
 
-def test_plugin_hash_covers_the_private_modules_it_imports(tmp_path: Path) -> None:
-    """Editing a shared private module (benchmark/learners/ps_trpo.py...) invalidates its users' runs."""
-    d = tmp_path / "methods"
-    d.mkdir()
-    (d / "_shared.py").write_text("from methods._deeper import X\n")
-    (d / "_deeper.py").write_text("X = 1\n")
-    (d / "_unused.py").write_text("Y = 1\n")
-    plugin = d / "uses_shared.py"
-    plugin.write_text("from methods._shared import X  # noqa\n")
-    assert [q.name for q in plugin_dependencies(plugin)] == ["uses_shared.py", "_deeper.py",
-                                                             "_shared.py"]
+def test_plugin_hash_covers_the_project_modules_it_imports(tmp_path: Path) -> None:
+    """Editing shared learner code (benchmark/learners/ps_trpo.py...) invalidates its users'
+    runs: a plugin's hash covers every project module it imports, transitively, and none
+    it does not."""
+    plugin = tmp_path / "uses_learned.py"
+    plugin.write_text("from benchmark.learners.learned import fit_bc  # noqa\n")
+    names = {q.relative_to(REPO).as_posix() for q in plugin_dependencies(plugin)[1:]}
+    assert {"benchmark/learners/learned.py", "benchmark/learners/nets.py",
+            "benchmark/learners/action.py"} <= names  # nets and action: transitive
+    assert not any(n.startswith(("benchmark/report", "benchmark/figures", "methods/"))
+                   for n in names)
     h0 = _file_hash(plugin)
-    (d / "_unused.py").write_text("Y = 2\n")
-    assert _file_hash(plugin) == h0  # a module it does not import changes nothing
-    (d / "_deeper.py").write_text("X = 2\n")
-    assert _file_hash(plugin) != h0  # a transitive import does
-    assert {q.name for q in plugin_dependencies(METHODS_DIR / "ps_airl.py")} >= {
-        "_ps_trpo.py", "_adversarial.py", "_nets.py"}
+    assert _file_hash(plugin) == h0
+    plugin.write_text("from benchmark.learners.learned import fit_bc  # noqa\nX = 1\n")
+    assert _file_hash(plugin) != h0
+    alone = tmp_path / "alone.py"
+    alone.write_text("import numpy\n")
+    assert _file_hash(alone) == hashlib.sha256(alone.read_bytes()).hexdigest()
+
+
+def test_plugins_import_no_other_plugin_and_the_harness_no_plugin() -> None:
+    """The plugin boundary (issue #21): a plugin imports only ``benchmark`` code, never
+    another plugin; no harness module imports ``methods/`` at all."""
+    from benchmark.versioning import direct_imports
+
+    methods = (REPO / "methods").resolve()
+    for source in sorted(methods.glob("*.py")):
+        others = [q.name for q in direct_imports(source.resolve())
+                  if q.is_relative_to(methods) and q.name != "__init__.py"]
+        assert not others, f"{source.name} imports other plugin files {others}"
+    for module in sorted((REPO / "benchmark").rglob("*.py")):
+        bad = [q for q in direct_imports(module.resolve()) if q.is_relative_to(methods)]
+        assert not bad, f"{module.relative_to(REPO)} imports {bad}"
 
 
 @pytest.mark.parametrize("name", PLUGIN_NAMES)
@@ -403,7 +417,9 @@ def test_adding_a_method_is_one_new_file(tmp_path: Path, where: str) -> None:
     info = plugins["Test-Headway"]
     assert info.available, info.error
     assert info.source == str(new.resolve())
-    assert info.file_hash == hashlib.sha256(new.read_bytes()).hexdigest()
+    # Its hash covers the file and the harness modules it imports (benchmark.api ...).
+    assert info.file_hash == _file_hash(new)
+    assert Path(new).resolve() in plugin_dependencies(new)
     assert "Test-Headway" not in PLUGINS  # nothing outside the folder knows about it
 
     # The default sweep (no --methods) includes it, and the runner runs and evaluates it.
