@@ -47,7 +47,7 @@ def tests(session: nox.Session) -> None:
 #: The simulator's distributions (pyproject pins them): `quick` installs everything else.
 SUMO_PACKAGES = frozenset({"eclipse-sumo", "libsumo", "sumolib"})
 #: What `quick` tests by default: every plugin's contract on the toy simulation, and the toy.
-QUICK_TESTS = ("tests/test_contract.py", "tests/test_toy.py")
+QUICK_TESTS = ("tests/test_contract.py", "tests/test_toy.py", "tests/test_registries.py")
 
 
 def _requirement_name(req: str) -> str:

@@ -6,8 +6,11 @@ direction ("min" means lower is better) and unit are defined exactly once.
 
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass
 from typing import Literal
+
+from benchmark.protocols import protocols
 
 Direction = Literal["min", "max", "none"]
 
@@ -118,19 +121,29 @@ METRICS: dict[str, MetricSpec] = {
 }
 
 
+def all_metrics() -> dict[str, MetricSpec]:
+    """:data:`METRICS` plus the metrics each registered protocol adds (``Protocol.metrics``),
+    so a new protocol brings its metrics in its own file."""
+    out = dict(METRICS)
+    for protocol in protocols().values():
+        for spec in protocol.metrics:
+            out.setdefault(spec.name, spec)
+    return out
+
+
 def get_metric(name: str) -> MetricSpec:
     """Look up a metric by name, with a "did you mean" hint on a typo.
 
     Raises:
         KeyError: if no metric has that name.
     """
-    try:
+    if name in METRICS:  # the common case, without loading the protocols
         return METRICS[name]
-    except KeyError:
-        import difflib
-
-        close = difflib.get_close_matches(name, list(METRICS), n=3)
-        hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
-        raise KeyError(
-            f"unknown metric {name!r}.{hint} Known metrics: {', '.join(sorted(METRICS))}."
-        ) from None
+    known = all_metrics()
+    if name in known:
+        return known[name]
+    close = difflib.get_close_matches(name, list(known), n=3)
+    hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+    raise KeyError(
+        f"unknown metric {name!r}.{hint} Known metrics: {', '.join(sorted(known))}."
+    ) from None

@@ -22,8 +22,10 @@ import pytest
 from benchmark.env.core import FAR, FEATURE_NAMES, N_FEATURES, StepBatch, TrafficSim, feature_index
 from benchmark.env.make import make_sim, sim_class
 from benchmark.env.toy import ToySim, build_toy
-from benchmark.experts import expert_route_file, get_expert, write_vtype_variant
+from benchmark.experts import get_expert
+from benchmark.experts.sumo_model import expert_route_file
 from benchmark.scenario import Scenario, build, validate
+from benchmark.vtypes import write_vtype_variant
 
 REPO = Path(__file__).resolve().parent.parent
 M = 3  # lanes of the shipped toy chain

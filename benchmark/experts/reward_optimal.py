@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from benchmark import scenario as _scenario
 from benchmark.api import SumoModel
 from benchmark.demos import Demonstrations, record
 from benchmark.env.make import make_sim
@@ -39,7 +40,7 @@ from benchmark.learners.reward_rl import (
     train_on_true_reward,
 )
 from benchmark.reward import evaluate_reward
-from benchmark.scenario import CACHE_ROOT, Scenario
+from benchmark.scenario import Scenario
 from benchmark.tasks import Task
 from benchmark.versioning import closure_hash
 
@@ -66,7 +67,7 @@ def learned_expert(task: Any, horizon: float, seed: int, *, scenario: Any,
            f"-a{task.dynamics.accel:g}-d{task.dynamics.decel:g}-{EXPERT_ACTION}"
            f"{_control_tag(task)}"
            f"-c{_code_hash()}")
-    folder = (cache or CACHE_ROOT / "experts") / key
+    folder = (cache or _scenario.CACHE_ROOT / "experts") / key
     info_path = folder / "expert.json"
     if info_path.is_file():
         info = json.loads(info_path.read_text())
@@ -130,7 +131,8 @@ def learned_expert_demos(task: Any, horizon: float, seed: int, *, scenario: Any)
     pol, info = learned_expert(task, horizon, seed, scenario=scenario)
     key = (f"{task.dataset}-reward-optimal-{scenario.key}-h{horizon:g}-s{seed}{_control_tag(task)}"
            f"-c{_code_hash()}")
-    folder = CACHE_ROOT / "demos" / key
+    # Read at call time: the cache root can be moved (LEARNSIM_CACHE, tests).
+    folder = _scenario.CACHE_ROOT / "demos" / key
     if (folder / "manifest.json").is_file():
         return Demonstrations.load(folder)
     sim = make_sim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,

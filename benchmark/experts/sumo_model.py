@@ -25,11 +25,12 @@ from typing import Any
 
 import numpy as np
 
+from benchmark import scenario as _scenario
 from benchmark.api import SumoModel
 from benchmark.demos import Demonstrations, record
 from benchmark.env.make import make_sim
 from benchmark.experts.base import Expert
-from benchmark.scenario import CACHE_ROOT, Scenario
+from benchmark.scenario import Scenario
 from benchmark.tasks import Task
 from benchmark.vtypes import write_vtype_variant
 
@@ -91,7 +92,7 @@ class SumoModelExpert(Expert):
         """
         key = (f"{scenario.key}-{self.spec_hash()}-s{seed}-h{horizon:g}-dt{task.step_length:g}"
                f"-c{self.code_hash()}")
-        folder = (cache or CACHE_ROOT / "demos") / f"{task.dataset}-{self.name}-{key}"
+        folder = (cache or _scenario.CACHE_ROOT / "demos") / f"{task.dataset}-{self.name}-{key}"
         if (folder / "manifest.json").is_file():
             return Demonstrations.load(folder)
         sim = make_sim(scenario, seed=seed, horizon=horizon, step_length=task.step_length,

@@ -18,6 +18,7 @@ from benchmark.versioning import module_closure
 
 if TYPE_CHECKING:
     from benchmark.api import FitContext, Method, Policy
+    from benchmark.metric_registry import MetricSpec
     from benchmark.scenario import Scenario
     from benchmark.tasks import Profile, Task
 
@@ -101,6 +102,11 @@ class Protocol:
         const_vmax_badge: Flag learned methods that do not beat Const-Vmax (what a safety
             layer gives a policy for free) on its tasks.
         uses_transfer_dynamics: Its tasks state ``transfer_dynamics`` (others may not).
+        same_methods_as: Methods that take part in this (existing) protocol take part in
+            this one too, so a new protocol needs no edit of the plugins (empty: only the
+            methods that name this protocol in their ``protocols``).
+        metrics: Metrics it adds to :data:`benchmark.metric_registry.METRICS` (name, unit,
+            direction), so a new protocol brings its metrics in its own file.
         figures: Figures its task pages get beyond every task's (``"reward_heatmaps"``: the
             true and learned rewards over speed x gap; ``"expert_quality"``: notes on the
             learned expert's check).
@@ -115,7 +121,14 @@ class Protocol:
     table: PaperTable | None = None
     const_vmax_badge: bool = False
     uses_transfer_dynamics: bool = False
+    same_methods_as: str = ""
+    metrics: tuple[MetricSpec, ...] = ()
     figures: tuple[str, ...] = ()
+
+    def admits(self, method_protocols: tuple[str, ...]) -> bool:
+        """Whether a method that declares ``method_protocols`` takes part in this protocol."""
+        return self.name in method_protocols or (
+            bool(self.same_methods_as) and self.same_methods_as in method_protocols)
 
     def check(self, task: Task) -> list[tuple[str, str]]:
         """Problems of a task of this protocol, as ``(message, field)`` pairs."""

@@ -96,7 +96,7 @@ def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[st
             if why:
                 skipped.append(SkippedCell(task.id, cls.name, why))
                 continue
-            if task.protocol not in cls.protocols:
+            if not get_protocol(task.protocol).admits(cls.protocols):
                 skipped.append(SkippedCell(task.id, cls.name,
                                            f"{cls.name} does not take part in {task.protocol}"))
                 continue

@@ -42,7 +42,7 @@ from benchmark.control import CONTROLS, DEFAULT_CONTROL
 # Only the registry dicts: importing them reads no file (checksums are verified on use).
 from benchmark.datasets import DATASETS
 from benchmark.experts import expert_names, experts, get_expert
-from benchmark.metric_registry import METRICS
+from benchmark.metric_registry import all_metrics
 from benchmark.protocols import get_protocol, protocol_names, protocols
 
 __all__ = [
@@ -262,7 +262,7 @@ DatasetName = Annotated[str, _name_check("dataset", known_datasets)]
 ProtocolName = Annotated[str, _name_check("protocol", protocol_names)]
 ExpertName = Annotated[str, _name_check("expert", expert_names)]
 ControlName = Annotated[str, _name_check("control", lambda: CONTROLS)]
-MetricName = Annotated[str, _name_check("metric", lambda: list(METRICS))]
+MetricName = Annotated[str, _name_check("metric", lambda: list(all_metrics()))]
 ProfileName = Annotated[str, _name_check("profile", lambda: PROFILES)]
 TaskId = Annotated[str, AfterValidator(_check_task_id)]
 
