@@ -17,7 +17,6 @@ from __future__ import annotations
 import importlib.util
 import os
 import resource
-import shutil
 import signal
 import subprocess
 import sys
@@ -26,6 +25,7 @@ from typing import Any
 
 import pandas as pd
 import pytest
+from helpers import copy_plugins, metric_frames, tasks_copy
 
 from benchmark.plugins import discover
 from benchmark.run.backends import (
@@ -36,9 +36,9 @@ from benchmark.run.backends import (
 )
 from benchmark.run.plan import plan
 from benchmark.run.spec import PlannedRun
-from benchmark.run.store import iter_manifests, read_manifest
+from benchmark.run.store import read_manifest
 from benchmark.run.sweep import sweep
-from benchmark.tasks import DEFAULT_TASKS_PATH, load_tasks
+from benchmark.tasks import load_tasks
 
 REPO = Path(__file__).resolve().parent.parent
 TEST_PLUGINS = Path(__file__).resolve().parent / "plugins_for_tests"
@@ -54,34 +54,6 @@ GRACE = 3.0
 #: Memory the test process holds while the local backend spawns workers (MiB).
 BALLAST_MB = 1536
 CHILD_MB = 600
-
-
-def copy_plugins(folder: Path, *names: str) -> list[str]:
-    folder.mkdir(parents=True, exist_ok=True)
-    return [str(shutil.copy(TEST_PLUGINS / n, folder / n)) for n in names]
-
-
-def tasks_copy(folder: Path, wall_time: float) -> Path:
-    """tasks.yaml with tiny/krauss-sanity-v0's smoke budget set to ``wall_time`` seconds."""
-    text = DEFAULT_TASKS_PATH.read_text()
-    head, tail = text.split("  tiny/krauss-sanity-v0:\n")
-    smoke = "      smoke: {horizon: 30, sim_steps: 150}\n"
-    assert smoke in tail, "tasks.yaml layout drifted; update this test"
-    tail = tail.replace(smoke, f"      smoke: {{horizon: 30, sim_steps: 150, wall_time: {wall_time}}}\n", 1)
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / "tasks.yaml"
-    path.write_text(head + "  tiny/krauss-sanity-v0:\n" + tail)
-    return path
-
-
-def metric_frames(results: Path) -> dict[str, pd.DataFrame]:
-    """run_id -> metric rows of every finished run."""
-    out = {}
-    for folder, man in iter_manifests(results):
-        if man["status"] == "finished":
-            df = pd.read_parquet(folder / "metrics.parquet")
-            out[man["run_id"]] = df.sort_values("metric").reset_index(drop=True)
-    return out
 
 
 def layout(results: Path) -> set[str]:

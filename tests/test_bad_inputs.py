@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import copy_plugins
 
 from benchmark import scenario as scenario_mod
 from benchmark.cli import main
@@ -106,11 +107,6 @@ def only_error(code: int, out: str, err: str) -> str:
     assert out == "" and "Traceback" not in err, (out, err)
     assert err.endswith("\n") and err.count("\n") == 1, err
     return err[:-1]
-
-
-def copy_plugins(folder: Path, *names: str) -> list[str]:
-    folder.mkdir(parents=True, exist_ok=True)
-    return [str(shutil.copy(TEST_PLUGINS / n, folder / n)) for n in names]
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -10,27 +10,17 @@ still in front of others) under both controls: under ``ceiling`` the rule holds,
 
 from __future__ import annotations
 
-import contextlib
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 import pytest
+from helpers import sim as _sim
 
 from benchmark import sumo as _sumo
 from benchmark.env.core import TrafficSim, feature_index, safety_type_params
 from benchmark.scenario import Scenario
 
 TOL = 1e-6
-
-
-@contextlib.contextmanager
-def _sim(scenario: Scenario, **kwargs: Any) -> Iterator[TrafficSim]:
-    sim = TrafficSim(scenario, **kwargs)
-    try:
-        yield sim
-    finally:
-        sim.close()
 
 
 def _speed_changes(log: dict[str, np.ndarray], dt: float) -> np.ndarray:

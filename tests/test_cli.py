@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from helpers import cli, file_bytes
 
 from benchmark.cli import build_parser
 from benchmark.results import METRIC_COLUMNS
@@ -25,17 +26,6 @@ REPO = Path(__file__).resolve().parent.parent
 PROFILE = "smoke"
 PROFILES = ("smoke", "ci", "paper")
 REFERENCE = ["Expert", "CFM-default"]
-
-
-def cli(*args: str, cwd: Path = REPO, env: dict[str, str] | None = None,
-        timeout: float = 300) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "benchmark", *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=timeout)
-
-
-def snapshot(root: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
-            if p.is_file()}
 
 
 def _subcommands() -> list[str]:
@@ -146,7 +136,7 @@ def test_validate_broken_copy_names_file_and_line(tmp_path: Path, kind: str) -> 
 
 @pytest.mark.sumo
 def test_dry_run_prints_grid_with_cached_and_todo(stored: Path) -> None:
-    before = snapshot(stored)
+    before = file_bytes(stored)
     proc = cli("run", "--profile", PROFILE, "--tasks", "tiny/trajectory-v0",
                "tiny/krauss-sanity-v0", "hz1/trajectory-v0", "hz1/reward-recovery-v0",
                "--methods", *REFERENCE, "--results", str(stored), "--dry-run")
@@ -171,7 +161,7 @@ def test_dry_run_prints_grid_with_cached_and_todo(stored: Path) -> None:
     assert len(skips) == 1 and "hz1/reward-recovery-v0/CFM-default" in skips[0] \
         and "does not take part in reward-recovery" in skips[0], proc.stdout
     assert "7 runs (4 cached), 1 cells skipped" in proc.stdout
-    assert snapshot(stored) == before  # a dry run writes nothing
+    assert file_bytes(stored) == before  # a dry run writes nothing
     assert not (stored / PROFILE / "tiny__krauss-sanity-v0").exists()
 
 
@@ -215,7 +205,7 @@ def test_report_from_stored_results_only_and_byte_identical(stored: Path, tmp_pa
     probe = subprocess.run([sys.executable, "-c", "import libsumo"], env=env,
                            capture_output=True, text=True, timeout=60)
     assert probe.returncode != 0 and "blocked by the test" in probe.stderr
-    results_before = snapshot(stored)
+    results_before = file_bytes(stored)
     out = tmp_path / "report"
     first = cli("report", "--profile", PROFILE, "--results", str(stored), "--out", str(out),
                 env=env)
@@ -231,12 +221,12 @@ def test_report_from_stored_results_only_and_byte_identical(stored: Path, tmp_pa
     for task in STORED_TASKS:
         assert task in html
     assert "manifest.json" in html
-    files1 = snapshot(out)
+    files1 = file_bytes(out)
     second = cli("report", "--profile", PROFILE, "--results", str(stored), "--out", str(out),
                  env=env)
     assert second.returncode == 0, second.stderr
-    assert snapshot(out) == files1  # byte-identical
-    assert snapshot(stored) == results_before  # reporting never touches the results
+    assert file_bytes(out) == files1  # byte-identical
+    assert file_bytes(stored) == results_before  # reporting never touches the results
     # The same stored results copied elsewhere render the same tables.
     copy = tmp_path / "copy"
     shutil.copytree(stored, copy)

@@ -25,11 +25,11 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import leftovers, metric_frames, run_folders, strict_json
 
 from benchmark.plugins import discover
 from benchmark.run.plan import plan
@@ -58,31 +58,6 @@ N_KILLS = 3
 def run_args(results: Path, *extra: str, methods: list[str] = REFERENCE) -> list[str]:
     return [sys.executable, "-m", "benchmark", "run", "--profile", PROFILE, "--tasks", *TINY,
             "--methods", *methods, "--results", str(results), *extra]
-
-
-def run_folders(results: Path) -> list[Path]:
-    return sorted(p for p in results.glob("*/*/*/*") if p.is_dir() and not p.name.startswith("."))
-
-
-def leftovers(results: Path) -> list[Path]:
-    return [p for p in results.rglob("*") if ".tmp-" in p.name or ".old-" in p.name]
-
-
-def metric_frames(results: Path) -> dict[str, pd.DataFrame]:
-    out = {}
-    for folder, man in iter_manifests(results):
-        if man["status"] == "finished":
-            df = pd.read_parquet(folder / "metrics.parquet")
-            out[man["run_id"]] = df.sort_values("metric").reset_index(drop=True)
-    return out
-
-
-def _no_constant(name: str) -> Any:
-    raise ValueError(f"{name} is not valid JSON")
-
-
-def strict_json(path: Path) -> Any:
-    return json.loads(path.read_text(), parse_constant=_no_constant)
 
 
 def alive(pid: int) -> bool:

@@ -14,12 +14,12 @@ import re
 import subprocess
 import sys
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
+from helpers import sim as _sim
 from pettingzoo.test import parallel_api_test
 
 from benchmark import sumo as _sumo
@@ -63,15 +63,6 @@ def _zero_policy(ids: list[str], obs: np.ndarray, rng: np.random.Generator,
 def _full_speed_policy(ids: list[str], obs: np.ndarray, rng: np.random.Generator,
                        sim: TrafficSim) -> np.ndarray:
     return np.full(len(ids), sim.v_max)
-
-
-@contextlib.contextmanager
-def _sim(scenario: Scenario, **kwargs: Any) -> Iterator[TrafficSim]:
-    sim = TrafficSim(scenario, **kwargs)
-    try:
-        yield sim
-    finally:
-        sim.close()
 
 
 def _episode(sim: TrafficSim, policy: Policy | None, action_seed: int = 0

@@ -24,6 +24,7 @@ from typing import Any
 
 import pandas as pd
 import pytest
+from helpers import cli, leftovers, run_folders, strict_json, tasks_copy
 
 from benchmark.plugins import discover
 from benchmark.run.plan import plan
@@ -50,12 +51,6 @@ NONDETERMINISTIC_METRICS = {"wall_time"}
 # ---------------------------------------------------------------------------------------------
 
 
-def cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
-    """``python -m benchmark ARGS`` from the repository root."""
-    return subprocess.run([sys.executable, "-m", "benchmark", *args], cwd=REPO,
-                          capture_output=True, text=True, timeout=timeout)
-
-
 def snapshot(root: Path) -> dict[str, tuple[bytes, int]]:
     """Every file below root (hidden ones included): relative path -> (bytes, mtime_ns)."""
     return {str(p.relative_to(root)): (p.read_bytes(), p.stat().st_mtime_ns)
@@ -76,43 +71,6 @@ def finished_metrics(results: Path) -> dict[str, pd.DataFrame]:
             df = df[~df["metric"].isin(NONDETERMINISTIC_METRICS)]
             out[man["run_id"]] = df.sort_values("metric").reset_index(drop=True)
     return out
-
-
-def _no_constant(name: str) -> Any:
-    raise ValueError(f"{name} is not valid JSON")
-
-
-def strict_json(path: Path) -> Any:
-    """Parse a JSON file strictly (no NaN/Infinity literals, which RFC 8259 forbids)."""
-    return json.loads(path.read_text(), parse_constant=_no_constant)
-
-
-def run_folders(results: Path) -> list[Path]:
-    """Final (non-hidden) run folders below results/<profile>/<task>/<method>/."""
-    return sorted(p for p in results.glob("*/*/*/*") if p.is_dir() and not p.name.startswith("."))
-
-
-def leftovers(results: Path) -> list[Path]:
-    return [p for p in results.rglob("*") if ".tmp-" in p.name or ".old-" in p.name]
-
-
-def tasks_copy(folder: Path, wall_time: float | None = None) -> Path:
-    """A copy of tasks.yaml; with ``wall_time``, tiny/krauss-sanity-v0's smoke budget is it."""
-    text = DEFAULT_TASKS_PATH.read_text()
-    if wall_time is not None:
-        old = ("  tiny/krauss-sanity-v0:\n    control: direct\n    dataset: tiny\n"
-               "    protocol: trajectory\n"
-               "    expert: krauss-sanity\n")
-        assert text.count(old) == 1, "tasks.yaml layout drifted; update this test"
-        head, tail = text.split(old)
-        smoke = "      smoke: {horizon: 30, sim_steps: 150}\n"
-        assert tail.count(smoke) >= 1
-        tail = tail.replace(smoke, f"      smoke: {{horizon: 30, sim_steps: 150, wall_time: {wall_time}}}\n", 1)
-        text = head + old + tail
-    path = folder / "tasks.yaml"
-    folder.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
-    return path
 
 
 @pytest.fixture(scope="module", autouse=True)

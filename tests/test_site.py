@@ -29,6 +29,7 @@ from typing import Any
 
 import browser as chrome  # tests/browser.py: installs and drives headless Chromium
 import pytest
+from helpers import file_bytes
 
 from benchmark.plugins import discover
 from benchmark.run.paths import REPO_ROOT
@@ -53,11 +54,6 @@ def run_report(results: Path, out: Path) -> None:
     )
 
 
-def snapshot(folder: Path) -> dict[str, bytes]:
-    return {p.relative_to(folder).as_posix(): p.read_bytes()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
-
-
 @pytest.fixture(scope="module")
 def site(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
     """Real runs in ``<root>/results`` and their report in ``<root>/reports/smoke``."""
@@ -70,7 +66,7 @@ def site(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
     assert len(res.finished) == len(TASKS) * len(METHODS)
     out = root / "reports" / PROFILE
     run_report(results, out)
-    yield {"root": root, "results": results, "out": out, "files": snapshot(out)}
+    yield {"root": root, "results": results, "out": out, "files": file_bytes(out)}
 
 
 # --------------------------------------------------------------------------------------------
@@ -83,7 +79,7 @@ def test_report_regenerates_byte_identical(site: dict[str, Any]) -> None:
     # from the stored results; not one byte may change.
     first = site["files"]
     run_report(site["results"], site["out"])
-    assert snapshot(site["out"]) == first
+    assert file_bytes(site["out"]) == first
     names = set(first)
     assert {"index.html", "paper.html", "paper_claims.txt", "paper_vs_ours_table1.tex",
             "paper_vs_ours_table2.tex", "paper_vs_ours_table3.tex"} <= names
