@@ -46,8 +46,9 @@ def tests(session: nox.Session) -> None:
 
 #: The simulator's distributions (pyproject pins them): `quick` installs everything else.
 SUMO_PACKAGES = frozenset({"eclipse-sumo", "libsumo", "sumolib"})
-#: What `quick` tests by default: every plugin's contract on the toy simulation, and the toy.
-QUICK_TESTS = ("tests/test_contract.py", "tests/test_toy.py", "tests/test_registries.py")
+#: What `quick` tests by default: the SUMO-free tiers (unit tests, and every plugin's contract
+#: and the registries on the toy simulation); `-m "not sumo"` drops their SUMO twins.
+QUICK_TESTS = ("tests/unit", "tests/contract")
 
 
 def _requirement_name(req: str) -> str:

@@ -38,7 +38,7 @@
 #
 # ci budget: every ci run is capped by wall_time; summed over the tasks and seeds of one
 # control track (ceiling or direct) the caps stay under 15 minutes on 2 cores
-# (tests/test_tasks.py checks it). Keep it so when adding
+# (tests/unit/test_tasks.py checks it). Keep it so when adding
 # tasks: short horizons (300 s on HZ, 200 s on the larger gd/la networks), 2 seeds.
 # The tiny scenario's flow lasts 240 s, which bounds its horizons.
 #

@@ -94,7 +94,7 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
         row: dict[str, Any] = {"id": ds.id, "paper": ds.paper_name or "-",
                                "description": ds.description}
         if args.build or args.validate:
-            from benchmark.scenario import build, validate
+            from benchmark.env.make import build, validate
 
             sc = build(ds.id, force=args.force)
             row.update({k: sc.summary[k] for k in ("vehicles", "lanes", "signals", "roads")})

@@ -24,11 +24,11 @@ import numpy as np
 from benchmark.api import SpeedPolicy, SumoModel
 from benchmark.demos import Demonstrations
 from benchmark.env.core import TrafficSim
-from benchmark.env.make import make_sim
+from benchmark.env.make import build, make_sim
 from benchmark.experts import expert_for
 from benchmark.metrics import run_summary, trajectory_rmse
 from benchmark.oracles import one_step_error
-from benchmark.scenario import Scenario, build
+from benchmark.scenario import Scenario
 from benchmark.vtypes import write_vtype_variant
 
 

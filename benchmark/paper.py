@@ -98,7 +98,7 @@ _T1_ROWS: dict[str, tuple[float, ...]] = {
 #: percent, as printed (``(dataset, metric) -> percent``). It is derived from the rows above
 #: (e.g. HZ-1 Pos: 1 - 120.9 / 173.0 = 30.1%), kept so a report can set ours beside it. One
 #: printed cell does not follow from the rows: HZ-2 Speed reads 47.6% where 1 - 2.1 / 5.6 is
-#: 62.5%; it is kept as published (tests/test_report.py pins this as the only mismatch).
+#: 62.5%; it is kept as published (tests/unit/test_report.py pins this as the only mismatch).
 TABLE1_IMPROVEMENT: dict[tuple[str, str], float] = {
     (d, m): v
     for (d, m), v in zip(

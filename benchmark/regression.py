@@ -21,7 +21,10 @@ from pathlib import Path
 
 import pandas as pd
 
+from benchmark.cli import main as cli
 from benchmark.metric_registry import get_metric
+from benchmark.results import collect
+from benchmark.tasks import load_tasks
 
 REFERENCE = Path(__file__).resolve().parent.parent / "tests" / "reference" / "ci.csv"
 EXTRA_METRICS = ("collisions", "red_light_violations")
@@ -29,8 +32,6 @@ EXTRA_METRICS = ("collisions", "red_light_violations")
 
 def summarise(results: Path, registry, profile: str = "ci") -> pd.DataFrame:
     """Per task, method and compared metric: mean over seeds and number of seeds."""
-    from benchmark.results import collect
-
     rows, _ = collect(results, profile)
     keep = []
     for t in registry.tasks.values():
@@ -89,8 +90,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--update", action="store_true", help="write the current results as the reference")
     args = ap.parse_args(argv)
 
-    from benchmark.cli import main as cli
-
     t0 = time.time()
     run_args = ["run", "--profile", "ci", "--jobs", str(args.jobs), "--results", args.results]
     if args.tasks:
@@ -100,9 +99,6 @@ def main(argv: list[str] | None = None) -> int:
     if args.wall_time_scale is not None:
         run_args += ["--wall-time-scale", str(args.wall_time_scale)]
     cli(run_args)
-    from benchmark.results import collect
-    from benchmark.tasks import load_tasks
-
     registry = load_tasks()
     _, runs = collect(Path(args.results), "ci")
     failed = runs[runs["status"] != "finished"]

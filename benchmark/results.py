@@ -13,6 +13,11 @@ from typing import Any
 
 import pandas as pd
 
+from benchmark.datasets import DATASETS
+from benchmark.figures import StoredRun, task_figures
+from benchmark.report import aggregate, render_all
+from benchmark.report.common import order_methods
+from benchmark.report.render import TaskFigures
 from benchmark.run.plan import plan, task_unavailable_reason
 from benchmark.run.store import METRIC_COLUMNS, iter_manifests
 
@@ -110,10 +115,6 @@ def report(results: Path, out_dir: Path, *, profile: str, registry: Any, plugins
     """
     import json
 
-    from benchmark.datasets import DATASETS
-    from benchmark.report import aggregate, render_all
-    from benchmark.report.common import order_methods
-
     rows, runs = collect(results, profile)
     if not include_stale:
         rows, runs = drop_stale(rows, runs, results, profile=profile, registry=registry,
@@ -153,8 +154,6 @@ def report(results: Path, out_dir: Path, *, profile: str, registry: Any, plugins
     runs["eval_time"] = [manifests.get(p, {}).get("eval_time") for p in runs["manifest_path"]]
     finished: dict[str, list[Any]] = {}
     if figures:
-        from benchmark.figures import StoredRun
-
         for r in runs.itertuples(index=False):
             if r.status == "finished":
                 folder = Path(r.manifest_path).parent
@@ -167,9 +166,6 @@ def report(results: Path, out_dir: Path, *, profile: str, registry: Any, plugins
     agg = aggregate(rows)
 
     def make_figures(task_id: str, folder: Path) -> Any:
-        from benchmark.figures import task_figures
-        from benchmark.report.render import TaskFigures
-
         meta = tasks_meta.get(task_id, {})
         try:
             return task_figures(task_id, str(meta.get("protocol", "")),

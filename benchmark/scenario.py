@@ -21,7 +21,7 @@ from typing import Any
 
 from benchmark import sumo as _sumo
 from benchmark.convert import CONVERTER_VERSION, convert
-from benchmark.datasets import DATA_ROOT, DatasetSpec, get_dataset
+from benchmark.datasets import DATA_ROOT
 
 #: Root of caches (scenario builds, demonstrations); override with LEARNSIM_CACHE.
 CACHE_ROOT = Path(os.environ.get("LEARNSIM_CACHE", DATA_ROOT.parent / ".cache"))
@@ -111,19 +111,6 @@ def build_from_files(name: str, roadnet: Path, flow: Path, *, cache: Path | None
     return Scenario(name, folder, key, json.loads(done.read_text()))
 
 
-def build(dataset_id: str, *, force: bool = False) -> Scenario:
-    """Verify a registered dataset's checksums and return its (cached) SUMO build (for a
-    toy dataset: its toy build, which needs no SUMO)."""
-    spec: DatasetSpec = get_dataset(dataset_id)
-    spec.verify()
-    if spec.simulator == "toy":
-        from benchmark.env.toy import build_toy
-
-        return build_toy(spec.id, spec.roadnet_path, spec.flow_path,
-                         cache=CACHE_ROOT / "scenarios", force=force)
-    return build_from_files(spec.id, spec.roadnet_path, spec.flow_path, force=force)
-
-
 # ---------------------------------------------------------------------------------------------
 # The SUMO command line, built explicitly and recorded in every manifest
 # ---------------------------------------------------------------------------------------------
@@ -210,17 +197,15 @@ class ValidationReport:
         return {**asdict(self), "ok": self.ok}
 
 
-def validate(scenario: Scenario, *, seed: int = 0, max_time: float | None = None) -> ValidationReport:
+def validate_sumo(scenario: Scenario, *, seed: int = 0,
+                  max_time: float | None = None) -> ValidationReport:
     """Run a scenario with SUMO's own driving until every vehicle arrived, and check it.
 
     Checks: every vehicle is inserted and arrives, no teleports, no collisions (junctions
-    included), and lane and edge-pair link counts match the CityFlow source. A toy scenario
-    is driven by the toy simulation instead (:func:`benchmark.env.toy.validate_toy`).
+    included), and lane and edge-pair link counts match the CityFlow source
+    (:func:`benchmark.env.make.validate` picks this or the toy's check by the scenario's
+    simulator).
     """
-    if scenario.simulator == "toy":
-        from benchmark.env.toy import validate_toy
-
-        return validate_toy(scenario, seed=seed, max_time=max_time)
     ls = _sumo.libsumo()
     n_veh = int(scenario.summary["vehicles"])
     cap = max_time or 20000.0

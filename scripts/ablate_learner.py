@@ -29,10 +29,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from benchmark.api import FitContext
 from benchmark.env.core import feature_index  # noqa: E402
+from benchmark.env.make import build  # noqa: E402
 from benchmark.evaluate import evaluate_trajectory
 from benchmark.experts import demonstrations_for, task_route_file  # noqa: E402
 from benchmark.plugins import discover, get_plugin  # noqa: E402
-from benchmark.scenario import build  # noqa: E402
 from benchmark.tasks import load_tasks  # noqa: E402
 
 SHOWN = ("rmse_position", "rmse_speed", "collisions", "red_light_violations", "mean_travel_time")

@@ -33,9 +33,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from benchmark import sumo as _sumo  # noqa: E402
 from benchmark.demos import record  # noqa: E402
 from benchmark.env.core import TrafficSim  # noqa: E402
+from benchmark.env.make import build  # noqa: E402
 from benchmark.experts import get_expert
 from benchmark.experts.sumo_model import expert_route_file  # noqa: E402
-from benchmark.scenario import SumoOptions, build, sumo_command  # noqa: E402
+from benchmark.scenario import SumoOptions, sumo_command  # noqa: E402
 
 
 def uncontrolled(sc, route_file: Path, seed: int, horizon: float) -> tuple[float, int]:

@@ -26,13 +26,13 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from benchmark.env.make import build  # noqa: E402
 from benchmark.experts import demonstrations_for, task_route_file  # noqa: E402
 from benchmark.learners.action import action_space  # noqa: E402
 from benchmark.learners.adversarial import AdversarialConfig, AdversarialTrainer, AIRLDiscriminator  # noqa: E402
 from benchmark.learners.learned import ExpertTransitions, policy_env  # noqa: E402
 from benchmark.learners.ps_trpo import PSTRPO, PSTRPOConfig  # noqa: E402
 from benchmark.plugins import FitContext  # noqa: E402
-from benchmark.scenario import build  # noqa: E402
 from benchmark.tasks import load_tasks  # noqa: E402
 from methods.ma_gail import AdversarialParams  # noqa: E402
 

@@ -27,10 +27,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import benchmark.learners.reward_rl as P  # noqa: E402
 from benchmark.env.core import TrafficSim, feature_index  # noqa: E402
+from benchmark.env.make import build  # noqa: E402
 from benchmark.experts import demonstrations_for  # noqa: E402
 from benchmark.learners.learned import BetaSpeedPolicy, policy_env  # noqa: E402
 from benchmark.reward import HandcraftedReward, evaluate_reward  # noqa: E402
-from benchmark.scenario import build  # noqa: E402
 from benchmark.tasks import load_tasks  # noqa: E402
 
 

@@ -14,7 +14,8 @@ from collections.abc import Iterator
 import pytest
 
 from benchmark import sumo as _sumo
-from benchmark.scenario import Scenario, build
+from benchmark.env.make import build
+from benchmark.scenario import Scenario
 
 
 @functools.cache

@@ -54,8 +54,10 @@ from pettingzoo import ParallelEnv
 
 from benchmark import sumo as _sumo
 from benchmark.env.core import FAR, N_FEATURES, StepBatch, TrafficSim
-from benchmark.env.make import make_sim
-from benchmark.scenario import Scenario, build
+
+#: SUMO's default vehicle length (m), used when a vType sets none.
+from benchmark.env.make import build, make_sim
+from benchmark.scenario import Scenario
 
 #: SUMO's default vehicle length (m), used when a vType sets none.
 _SUMO_DEFAULT_LENGTH = 5.0

@@ -83,7 +83,7 @@ from benchmark.env.core import (
     _vehicle_ids,
 )
 from benchmark.oracles import IDM_STEPPING, STOPLINE_MARGIN
-from benchmark.scenario import Scenario
+from benchmark.scenario import Scenario, ValidationReport
 
 #: Format tag of a toy network file.
 TOY_FORMAT = "learnsim-toy/1"
@@ -842,11 +842,9 @@ def build_toy(dataset_id: str, network: Path, routes: Path, *, cache: Path,
 
 
 def validate_toy(scenario: Scenario, *, seed: int = 0, max_time: float | None = None) -> Any:
-    """:func:`benchmark.scenario.validate` for a toy scenario: the route file's own model
+    """:func:`benchmark.env.make.validate` for a toy scenario: the route file's own model
     drives everything through; every vehicle must be inserted and arrive, with no collision.
     """
-    from benchmark.scenario import ValidationReport
-
     t0 = time.perf_counter()
     sim = ToySim(scenario, seed=seed, horizon=max_time or 20000.0, controlled=False,
                  record=False)

@@ -21,9 +21,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from benchmark.demos import Demonstrations
+from benchmark.env.make import build
 from benchmark.experts.base import EXPERT_KINDS, Expert
 from benchmark.registry import RegistryError, entry_modules
-from benchmark.scenario import Scenario, build
+from benchmark.scenario import Scenario
 
 if TYPE_CHECKING:
     from benchmark.tasks import Task

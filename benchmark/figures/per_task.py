@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from benchmark.demos import DemonstrationError, Demonstrations
 from benchmark.figures.plots import (
     CASE_STUDY_VEHICLES,
     DEFAULT_GAPS,
@@ -38,8 +39,10 @@ from benchmark.figures.plots import (
     training_figure,
     training_keys,
 )
+from benchmark.metrics import rmse_over_time
 from benchmark.protocols import protocols
 from benchmark.report.render import FigureRef, TaskFigures
+from benchmark.run.paths import REPO_ROOT
 
 # --------------------------------------------------------------------------------------------
 # One task's figures from stored runs
@@ -81,8 +84,6 @@ def _load_trajectory(path: Path) -> dict[str, np.ndarray] | None:
 def _demo_folder(manifest: Mapping[str, Any]) -> Path | None:
     """The run's demonstration folder: the recorded path, else the same name in this
     checkout's cache (results copied from another machine keep their absolute path)."""
-    from benchmark.run.paths import REPO_ROOT
-
     src = str((manifest.get("demonstrations") or {}).get("source") or "")
     if not src:
         return None
@@ -104,9 +105,6 @@ def _group(runs: Sequence[StoredRun], order: Sequence[str]) -> dict[str, list[St
 def _trajectory_figures(task_id: str, by_method: Mapping[str, list[StoredRun]], folder: Path,
                         figs: list[FigureRef], notes: list[str]) -> None:
     """(a) and (b): need the demonstrations and each run's trajectory.npz."""
-    from benchmark.demos import DemonstrationError, Demonstrations
-    from benchmark.metrics import rmse_over_time
-
     trajs: dict[str, list[tuple[StoredRun, dict[str, np.ndarray]]]] = {}
     for name, runs in by_method.items():
         for r in runs:

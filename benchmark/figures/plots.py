@@ -47,6 +47,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from benchmark.reward import S0, TAU_H, V_MAX, desired, reward_from, safe_gap
+
 #: Vehicles of the paper's case study (``fig:position-time``: "vehicles with id 20, 40, 60,
 #: 80 and 100").
 CASE_STUDY_VEHICLES: tuple[int, ...] = (20, 40, 60, 80, 100)
@@ -432,8 +434,6 @@ def ground_truth_reward(v_l: float = 0.0, red_light: bool = False) -> RewardFn:
         red_light: The obstacle is a red stop line instead (gap = distance to the line minus
             the stopping margin; no minimum-gap term; ``v_l`` is ignored).
     """
-    from benchmark.reward import reward_from
-
     def fn(speed: np.ndarray, gap: np.ndarray) -> np.ndarray:
         if red_light:
             return reward_from(speed, np.zeros_like(speed), gap, np.ones(speed.shape, bool))
@@ -457,8 +457,6 @@ def desired_speed_figure(gaps: np.ndarray = DEFAULT_GAPS) -> Figure:
     the reward behind a stopped leader for a vehicle at each of those speeds: slices of the
     ``reward_truth_vl0`` heatmap, easier to read off than its colours.
     """
-    from benchmark.reward import S0, TAU_H, V_MAX, desired, reward_from, safe_gap
-
     g = np.asarray(gaps, dtype=np.float64)
     zero = np.zeros_like(g)
     with style():

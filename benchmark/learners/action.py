@@ -54,6 +54,8 @@ from typing import Any
 
 import numpy as np
 
+from benchmark.env.core import N_FEATURES, feature_index
+
 #: The parameterisations a plugin's ``action`` parameter may name.
 ACTIONS: tuple[str, ...] = ("window", "speed", "accel")
 
@@ -146,8 +148,6 @@ def make_window(obs_dim: int, dynamics: Any, step_length: float, v_max: float,
     """The window of a task's dynamics (``dynamics.accel``, ``dynamics.decel``) for an observation
     of width ``obs_dim`` (the lane one-hot is the observation's first block); ``clip_speed``
     False gives the ``"accel"`` interval."""
-    from benchmark.env.core import N_FEATURES, feature_index
-
     return SpeedWindow(speed_index=feature_index("speed", obs_dim - N_FEATURES),
                        accel=float(dynamics.accel), decel=float(dynamics.decel),
                        dt=float(step_length), v_max=float(v_max), margin=float(margin),

@@ -49,6 +49,7 @@ import torch
 from torch import nn
 
 from benchmark.api import FitContext, Method
+from benchmark.env.core import N_FEATURES, feature_index
 from benchmark.learners import npmlp
 from benchmark.learners.action import action_space
 from benchmark.learners.learned import (
@@ -163,8 +164,6 @@ class AdversarialTrainer:
         self.iteration = 0
         # The rollout census (logged per iteration beside the expert's): a generator whose
         # vehicles never wait at a red shows here long before it shows in any metric.
-        from benchmark.env.core import N_FEATURES, feature_index
-
         n_lanes = expert.obs.shape[1] - N_FEATURES
         self.speed_col = feature_index("speed", n_lanes) if n_lanes >= 0 else None
         self.expert_census = {f"expert_{k}": v

@@ -13,7 +13,7 @@ the weights and the Adam state (``exp_avg``, ``exp_avg_sq``, ``step``) from torc
 numpy buffer, runs the loop, and writes both back. Everything else (GAE, the TRPO step,
 ``state_dict`` / saving, the learned-reward queries) keeps using torch unchanged, and the
 torch and numpy paths are interchangeable mid-run. Gradients and Adam trajectories are checked
-against torch autograd and ``torch.optim.Adam`` in ``tests/test_npmlp.py``; results differ from
+against torch autograd and ``torch.optim.Adam`` in ``tests/unit/test_npmlp.py``; results differ from
 torch's in floating-point rounding only (summation order of the matrix products).
 
 Set :data:`ENABLED` to ``False`` to run the original torch loops instead.

@@ -113,6 +113,7 @@ from typing import Any
 
 import numpy as np
 
+from benchmark import sumo as _sumo
 from benchmark.ngsim import FRAME_S, NgsimTrack
 
 #: Bump when the mapping rules or tables change: keys every NGSIM cache (routes, demos).
@@ -248,8 +249,6 @@ class NetGeometry:
             NgsimMappingError: naming the edge or connection the table needs and the net
                 lacks.
         """
-        from benchmark import sumo as _sumo
-
         net = _sumo.sumolib().net.readNet(str(net_file), withInternal=True)
         lengths = {e.getID(): float(e.getLength()) for e in net.getEdges(withInternal=False)}
         internal: dict[tuple[str, str], float] = {}

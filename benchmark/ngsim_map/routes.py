@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from benchmark import ngsim as _ngsim
 from benchmark import scenario as _scenario
 from benchmark.ngsim import resolve_ngsim_path
 from benchmark.ngsim_map.availability import is_ngsim_task
@@ -150,8 +151,6 @@ def prepare(scenario: Any, *, path: str | os.PathLike[str] | None = None,
         NgsimMappingError: the mapping table does not fit the scenario's net, or no track
             could be mapped (the message gives the reasons).
     """
-    from benchmark.ngsim import read_ngsim
-
     csv_path = resolve_ngsim_path(path)
     source = file_identity(csv_path)
     params = {"min_frames": MIN_FRAMES, "max_fill_frames": MAX_FILL_FRAMES,
@@ -160,7 +159,7 @@ def prepare(scenario: Any, *, path: str | os.PathLike[str] | None = None,
     root = _cache_root()
     folder = root / f"map-{scenario.id}-{key}"
     if not (folder / "report.json").is_file():
-        tracks, read_report = read_ngsim(csv_path)
+        tracks, read_report = _ngsim.read_ngsim(csv_path)
         geo = NetGeometry.from_net(Path(scenario.net_file))
         t0 = read_report.period_start_ms[0] if read_report.period_start_ms else None
         mapped, report = map_tracks(tracks, geo, t0_ms=t0, periods=periods)

@@ -29,6 +29,7 @@ import torch
 from benchmark import __version__
 from benchmark import sumo as _sumo
 from benchmark.api import FitContext
+from benchmark.env.make import build
 from benchmark.experts import expert_for
 from benchmark.plugins import load_file, load_spec
 from benchmark.protocols import ProtocolRun, get_protocol
@@ -42,7 +43,6 @@ from benchmark.run.store import (
     record_failure_or_note,
     store_run,
 )
-from benchmark.scenario import build
 from benchmark.tasks import load_tasks
 
 

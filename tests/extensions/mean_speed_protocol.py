@@ -1,5 +1,5 @@
 """A protocol that lives outside the repository's protocol folder, for the registry tests:
-adding a protocol is this one file plus the tasks that use it (``tests/test_registries.py``).
+adding a protocol is this one file plus the tasks that use it (``tests/contract/test_registries.py``).
 
 It scores how far the mean speed of the policy's run is from the demonstrations' mean speed,
 and brings its two metrics with it (``Protocol.metrics``).

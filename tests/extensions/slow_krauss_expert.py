@@ -1,5 +1,5 @@
 """An expert that lives outside the repository's expert folder, for the registry tests:
-adding an expert is this one file plus the tasks that name it (``tests/test_registries.py``).
+adding an expert is this one file plus the tasks that name it (``tests/contract/test_registries.py``).
 """
 
 from __future__ import annotations

@@ -18,16 +18,16 @@ from typing import Any
 
 import numpy as np
 import pytest
+from helpers import REPO
 
 from benchmark.env.core import FAR, FEATURE_NAMES, N_FEATURES, StepBatch, TrafficSim, feature_index
-from benchmark.env.make import make_sim, sim_class
+from benchmark.env.make import build, make_sim, sim_class, validate
 from benchmark.env.toy import ToySim, build_toy
 from benchmark.experts import get_expert
 from benchmark.experts.sumo_model import expert_route_file
-from benchmark.scenario import Scenario, build, validate
+from benchmark.scenario import Scenario
 from benchmark.vtypes import write_vtype_variant
 
-REPO = Path(__file__).resolve().parent.parent
 M = 3  # lanes of the shipped toy chain
 VT = ('<vType id="cf0" carFollowModel="Krauss" length="5" minGap="2.5" maxSpeed="11.11" '
       'accel="2" decel="4.5" emergencyDecel="4.5" tau="1" sigma="0" speedDev="0" />')
@@ -96,7 +96,7 @@ def test_toy_scenario_needs_no_sumo_and_dispatches_to_toysim(toy: Scenario) -> N
     code = textwrap.dedent("""
         import sys
         from benchmark.experts import demonstrations_for
-        from benchmark.scenario import build
+        from benchmark.env.make import build
         from benchmark.tasks import load_tasks
         task = load_tasks(sys.argv[1]).get("toy/trajectory-v1")
         d = demonstrations_for(task, 20.0, 7, scenario=build("toy"))

@@ -24,7 +24,7 @@ from typing import Any
 
 import pandas as pd
 import pytest
-from helpers import cli, leftovers, run_folders, strict_json, tasks_copy
+from helpers import REPO, TEST_PLUGINS, cli, leftovers, run_folders, strict_json, tasks_copy
 
 from benchmark.plugins import discover
 from benchmark.run.plan import plan
@@ -35,8 +35,6 @@ from benchmark.run.worker import execute
 from benchmark.seeding import PURPOSE_DEMO, PURPOSE_EVAL, PURPOSE_TRAIN, derive_seed
 from benchmark.tasks import DEFAULT_TASKS_PATH, load_tasks
 
-REPO = Path(__file__).resolve().parent.parent
-TEST_PLUGINS = Path(__file__).resolve().parent / "plugins_for_tests"
 PROFILE = "smoke"
 TINY = ["tiny/trajectory-v0", "tiny/krauss-sanity-v0"]
 REFERENCE = ["Expert", "CFM-default"]

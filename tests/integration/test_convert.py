@@ -11,7 +11,8 @@ import pytest
 from benchmark import synthetic
 from benchmark.convert import ConversionError, convert, load_cityflow
 from benchmark.datasets import DATASETS, DatasetError, get_dataset
-from benchmark.scenario import build, build_from_files, validate
+from benchmark.env.make import build, validate
+from benchmark.scenario import build_from_files
 
 pytestmark = pytest.mark.sumo
 

@@ -21,10 +21,10 @@ from pathlib import Path
 import pytest
 
 from benchmark.api import FitContext, SumoModel
+from benchmark.env.make import build
 from benchmark.evaluate import evaluate_trajectory
 from benchmark.experts import demonstrations_for, get_expert, task_route_file
 from benchmark.learners.cfm import krauss_space
-from benchmark.scenario import build
 from benchmark.tasks import load_tasks
 from methods.cfm_rs import CFMRS
 from methods.cfm_ts import CFMTS

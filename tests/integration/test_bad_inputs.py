@@ -27,12 +27,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pytest
-from helpers import copy_plugins
+from helpers import REPO, copy_plugins
 
 from benchmark import scenario as scenario_mod
 from benchmark.cli import main
 from benchmark.datasets import DATASETS, DatasetError, get_dataset
 from benchmark.demos import DemonstrationError, Demonstrations
+from benchmark.env import make as make_mod
 from benchmark.plugins import discover
 from benchmark.run import store as store_mod
 from benchmark.run import worker as worker_mod
@@ -41,8 +42,6 @@ from benchmark.run.store import read_manifest
 from benchmark.run.worker import execute
 from benchmark.tasks import known_datasets, load_tasks
 
-REPO = Path(__file__).resolve().parent.parent
-TEST_PLUGINS = Path(__file__).resolve().parent / "plugins_for_tests"
 PROFILE = "smoke"
 #: Wall-time budget of tiny/krauss-sanity-v0 in MINI (s) and the kill grace of the faulty sweep.
 WALL = 12
@@ -251,7 +250,7 @@ def test_invalid_cached_demonstrations_fail_the_run_saying_what_to_do(
     (cache / "scenarios").symlink_to(scenario_mod.CACHE_ROOT / "scenarios",
                                      target_is_directory=True)
     monkeypatch.setattr(scenario_mod, "CACHE_ROOT", cache)
-    scenario_mod.build("tiny")
+    make_mod.build("tiny")
     spec = _spec(tmp_path)
     assert execute(spec)["status"] == "finished"
     (folder,) = (cache / "demos").iterdir()
@@ -276,7 +275,7 @@ BROKEN_NET = '<net version="1.20">\n  <edge id="e1" from="a"\n'
 
 def _damaged_copy(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, how: str) -> Path:
     """A private cache holding a copy of the tiny build whose network is damaged."""
-    real = scenario_mod.build("tiny")
+    real = make_mod.build("tiny")
     cache = tmp_path / "cache"
     shutil.copytree(real.folder, cache / "scenarios" / real.folder.name)
     monkeypatch.setattr(scenario_mod, "CACHE_ROOT", cache)
@@ -286,7 +285,7 @@ def _damaged_copy(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, how: str) -> 
     else:  # well-formed XML that SUMO rejects: a lane shape that is not a list of positions
         text = net.read_text()
         net.write_text(text.replace('shape="', 'shape="abc ', 1))
-    assert scenario_mod.build("tiny").net_file == net
+    assert make_mod.build("tiny").net_file == net
     return net
 
 
@@ -298,7 +297,7 @@ def test_damaged_network_names_the_file_at_reset(
     from benchmark.env.core import TrafficSim
 
     net = _damaged_copy(tmp_path, monkeypatch, "not-xml")
-    sim = TrafficSim(scenario_mod.build("tiny"), seed=1, horizon=10)
+    sim = TrafficSim(make_mod.build("tiny"), seed=1, horizon=10)
     with pytest.raises(SAXParseException) as info:
         sim.reset()
     assert str(info.value) == f"{net}:2:2: unclosed token"

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import REPO
 
 from benchmark.reward import G_MIN, V_MAX, desired, mean_reward, reward_from
 
@@ -191,7 +192,7 @@ def test_expert_diagnosis_script_reports_sampled_and_mode_behaviour(capsys) -> N
     """scripts/diagnose_expert.py: the loop NOTES.md's finding on the expert was measured with."""
     import importlib.util
 
-    path = Path(__file__).resolve().parent.parent / "scripts" / "diagnose_expert.py"
+    path = REPO / "scripts" / "diagnose_expert.py"
     spec = importlib.util.spec_from_file_location("diagnose_expert", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import REPO, TEST_PLUGINS, TOY_TASKS
 
 from benchmark.api import FitContext, Method, SpeedPolicy, SumoModel
 from benchmark.plugins import (
@@ -54,11 +55,8 @@ from benchmark.run.sweep import sweep
 from benchmark.run.worker import execute
 from benchmark.tasks import load_tasks
 
-REPO = Path(__file__).resolve().parent.parent
-TEST_PLUGINS = Path(__file__).resolve().parent / "plugins_for_tests"
 TASK = "tiny/trajectory-v0"
 #: The toy simulation's tasks (a test double of the SUMO environment; not in tasks.yaml).
-TOY_TASKS = Path(__file__).resolve().parent / "toy_tasks.yaml"
 #: Where the smoke-run checks run: ``toy`` (no SUMO) and ``tiny`` (SUMO): (task id, tasks file).
 CONTRACT_TASKS: dict[str, tuple[str, Path | None]] = {
     "toy": ("toy/trajectory-v0", TOY_TASKS),
@@ -305,8 +303,8 @@ def test_smoke_run_respects_sim_steps_budget(name: str, where: str, smoke_runs: 
 def _fit(name: str, workdir: Path, where: str = "tiny") -> tuple[Any, Any, Any]:
     """Fit the plugin on the ``where`` task at the smoke profile with a FitContext built as
     execute() does; return (policy, task, scenario)."""
+    from benchmark.env.make import build
     from benchmark.experts import demonstrations_for, task_route_file
-    from benchmark.scenario import build
 
     info = _available(name)
     spec = _spec(name, workdir / "results", where)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from helpers import TESTS
 
 from benchmark import experts as experts_mod
 from benchmark import protocols as protocols_mod
@@ -25,8 +26,7 @@ from benchmark.run.plan import plan
 from benchmark.run.sweep import sweep
 from benchmark.tasks import TaskConfigError, load_tasks
 
-HERE = Path(__file__).resolve().parent
-EXT = HERE / "extensions"
+EXT = TESTS / "extensions"
 
 NEW_TASKS = """
   toy/mean-speed-v0:
@@ -54,7 +54,7 @@ def extended(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Iterator[Path]:
     protocols_mod.reset_registry()
     experts_mod.reset_registry()
     tasks = tmp_path / "tasks.yaml"
-    tasks.write_text((HERE / "toy_tasks.yaml").read_text().rstrip() + "\n" + NEW_TASKS)
+    tasks.write_text((TESTS / "toy_tasks.yaml").read_text().rstrip() + "\n" + NEW_TASKS)
     yield tasks
     monkeypatch.delenv(protocols_mod.PROTOCOL_PATH_ENV)
     monkeypatch.delenv(experts_mod.EXPERT_PATH_ENV)
@@ -101,7 +101,7 @@ def test_new_protocol_and_expert_run_end_to_end(extended: Path, tmp_path: Path) 
 
 def test_task_of_unknown_protocol_is_an_error_until_registered(tmp_path: Path) -> None:
     tasks = tmp_path / "tasks.yaml"
-    tasks.write_text((HERE / "toy_tasks.yaml").read_text().rstrip() + "\n" + NEW_TASKS)
+    tasks.write_text((TESTS / "toy_tasks.yaml").read_text().rstrip() + "\n" + NEW_TASKS)
     with pytest.raises(TaskConfigError, match="unknown protocol 'mean-speed'"):
         load_tasks(tasks)
 

@@ -1,6 +1,6 @@
 """Tests of the DeepIRL plugin (``methods/deepirl.py``).
 
-The contract suite (``tests/test_contract.py``) already runs the generic checks on it (smoke
+The contract suite (``tests/contract/test_contract.py``) already runs the generic checks on it (smoke
 fit on tiny, actions in ``[0, v_max]``, budget, same seed -> same metrics). Here:
 
 * simulator-free unit tests on synthetic demonstrations: feature map, visitation horizon,
@@ -280,9 +280,9 @@ class _ConstantSpeed:
 
 @pytest.mark.sumo
 def test_ci_run_on_tiny_finishes_and_beats_standing_still(ci_run: Any) -> None:
+    from benchmark.env.make import build
     from benchmark.evaluate import evaluate_trajectory
     from benchmark.experts import demonstrations_for
-    from benchmark.scenario import build
     from benchmark.tasks import load_tasks
 
     spec, man, run_dir = ci_run
@@ -315,9 +315,9 @@ def test_ci_run_on_tiny_finishes_and_beats_standing_still(ci_run: Any) -> None:
 
 @pytest.mark.sumo
 def test_learned_reward_on_real_observations_is_finite_and_deterministic(tmp_path: Path) -> None:
+    from benchmark.env.make import build
     from benchmark.experts import demonstrations_for, task_route_file
     from benchmark.run.plan import plan
-    from benchmark.scenario import build
     from benchmark.tasks import load_tasks
 
     reg = load_tasks()

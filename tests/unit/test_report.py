@@ -3,8 +3,8 @@
 Golden files live in ``tests/golden/`` (a rendered ``tasks/x.html`` is ``tasks__x.html``
 there). After an intended change of the output, regenerate them with::
 
-    LEARNSIM_UPDATE_GOLDEN=1 python -m pytest tests/test_report.py -q
-    # or: python tests/test_report.py
+    LEARNSIM_UPDATE_GOLDEN=1 python -m pytest tests/unit/test_report.py -q
+    # or: python tests/unit/test_report.py
 
 and review the diff before committing. Without the variable, a mismatch fails the test.
 """
@@ -26,7 +26,11 @@ import pandas as pd
 import pytest
 
 if __name__ == "__main__":  # pragma: no cover - only when regenerating goldens by hand
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+    # The repository (benchmark) and tests/ (helpers) on the path, as pytest sets them.
+    sys.path[:0] = [str(Path(__file__).resolve().parents[2]), str(Path(__file__).resolve().parents[1])]
+
+
+from helpers import TESTS
 
 from benchmark.paper import PAPER_TABLES, TABLE1_IMPROVEMENT  # noqa: E402
 from benchmark.report import aggregate, latex_escape, render_all  # noqa: E402
@@ -35,7 +39,7 @@ from benchmark.report.common import Stat  # noqa: E402
 from benchmark.report.compare import judge  # noqa: E402
 from benchmark.report.render import FigureRef, TaskFigures, format_value  # noqa: E402
 
-GOLDEN_DIR = Path(__file__).resolve().parent / "golden"
+GOLDEN_DIR = TESTS / "golden"
 #: Rendered files compared byte for byte with tests/golden/ (a "/" in the rendered path is
 #: "__" in the golden file's name).
 GOLDEN_FILES = (
@@ -248,7 +252,7 @@ def assert_matches_golden(name: str, actual: bytes) -> None:
         return
     if not golden.is_file():
         pytest.fail(f"golden file {golden} is missing; create it with "
-                    f"LEARNSIM_UPDATE_GOLDEN=1 python -m pytest tests/test_report.py")
+                    f"LEARNSIM_UPDATE_GOLDEN=1 python -m pytest tests/unit/test_report.py")
     expected = golden.read_bytes()
     if actual != expected:
         diff = "\n".join(list(difflib.unified_diff(

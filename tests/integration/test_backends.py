@@ -25,7 +25,7 @@ from typing import Any
 
 import pandas as pd
 import pytest
-from helpers import copy_plugins, metric_frames, tasks_copy
+from helpers import REPO, copy_plugins, metric_frames, tasks_copy
 
 from benchmark.plugins import discover
 from benchmark.run.backends import (
@@ -40,8 +40,6 @@ from benchmark.run.store import read_manifest
 from benchmark.run.sweep import sweep
 from benchmark.tasks import load_tasks
 
-REPO = Path(__file__).resolve().parent.parent
-TEST_PLUGINS = Path(__file__).resolve().parent / "plugins_for_tests"
 PROFILE = "smoke"
 #: The tiny trajectory tasks (tiny/* also holds reward-protocol tasks, slower and not needed).
 TINY = ["tiny/trajectory-v0", "tiny/krauss-sanity-v0"]

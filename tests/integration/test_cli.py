@@ -22,7 +22,6 @@ from benchmark.cli import build_parser
 from benchmark.results import METRIC_COLUMNS
 from benchmark.tasks import DEFAULT_TASKS_PATH
 
-REPO = Path(__file__).resolve().parent.parent
 PROFILE = "smoke"
 PROFILES = ("smoke", "ci", "paper")
 REFERENCE = ["Expert", "CFM-default"]

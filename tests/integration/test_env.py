@@ -19,15 +19,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import REPO
 from helpers import sim as _sim
 from pettingzoo.test import parallel_api_test
 
 from benchmark import sumo as _sumo
 from benchmark.env.core import FAR, FEATURE_NAMES, N_FEATURES, StepBatch, TrafficSim, feature_index
+from benchmark.env.make import build
 from benchmark.env.parallel import TrafficParallelEnv, make_parallel_env
-from benchmark.scenario import Scenario, build
+from benchmark.scenario import Scenario
 
-REPO = Path(__file__).resolve().parent.parent
 TOL = 1e-6
 
 #: ``policy(ids, obs, rng, sim) -> actions`` for the agents of the last returned ids.

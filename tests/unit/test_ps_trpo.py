@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import importlib.util
 import math
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from helpers import REPO
 
 from benchmark.learners.nets import (
     BetaActor,
@@ -34,7 +34,6 @@ from benchmark.learners.ps_trpo import (
 
 torch.set_num_threads(1)
 
-REPO = Path(__file__).resolve().parent.parent
 
 
 # ---------------------------------------------------------------------------------------------
@@ -201,7 +200,8 @@ def test_entropy_bonus_raises_entropy_of_trpo_step() -> None:
     with torch.no_grad():
         actions = unit_to_action(actor.dist(z).sample().clamp(1e-3, 1 - 1e-3), 0.0, 10.0)
     adv = torch.zeros(400)
-    ent0 = float(beta_action_entropy(actor.dist(z), 0.0, 10.0).mean())
+    with torch.no_grad():  # a number to compare with, not part of any graph
+        ent0 = float(beta_action_entropy(actor.dist(z), 0.0, 10.0).mean())
     plain = trpo_step(actor, z, actions, adv, 0.0, 10.0, PSTRPOConfig())
     assert plain["line_search_success"] == 0.0  # no gain to be had
     info = trpo_step(actor, z, actions, adv, 0.0, 10.0, PSTRPOConfig(ent_coef=0.1))

@@ -8,6 +8,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from helpers import REPO
 
 from benchmark.env.core import N_FEATURES, TrafficSim, feature_index
 from benchmark.learners.action import SpeedWindow, WindowActionEnv, check_action, make_window
@@ -183,7 +184,7 @@ def test_retraining_keeps_window_actions_with_the_new_dynamics(action: str, tiny
 def _load_script(name: str):
     import importlib.util
 
-    path = Path(__file__).resolve().parent.parent / "scripts" / f"{name}.py"
+    path = REPO / "scripts" / f"{name}.py"
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

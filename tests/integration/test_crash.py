@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from helpers import leftovers, metric_frames, run_folders, strict_json
+from helpers import REPO, TEST_PLUGINS, leftovers, metric_frames, run_folders, strict_json
 
 from benchmark.plugins import discover
 from benchmark.run.plan import plan
@@ -40,8 +40,6 @@ from benchmark.run.store import take_lock as _lock
 from benchmark.run.sweep import sweep
 from benchmark.tasks import load_tasks
 
-REPO = Path(__file__).resolve().parent.parent
-TEST_PLUGINS = Path(__file__).resolve().parent / "plugins_for_tests"
 PROFILE = "smoke"
 TINY = ["tiny/trajectory-v0", "tiny/krauss-sanity-v0"]
 REFERENCE = ["Expert", "CFM-default"]

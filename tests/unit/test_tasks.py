@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import REPO
 
 from benchmark.tasks import (
     DEFAULT_TASKS_PATH,
@@ -244,7 +245,7 @@ def test_import_does_not_load_simulator_or_heavy_libraries() -> None:
         " if m in sys.modules]\n"
         "assert not bad, bad\n"
     )
-    root = Path(__file__).resolve().parent.parent
+    root = REPO
     subprocess.run([sys.executable, "-c", code], cwd=root, check=True)
 
 

@@ -87,7 +87,7 @@ def la() -> Any:
     reason = libsumo_unavailable_reason()
     if reason is not None:
         pytest.skip(f"SUMO unavailable: {reason}")
-    from benchmark.scenario import build
+    from benchmark.env.make import build
 
     return build("la-ngsim")
 
