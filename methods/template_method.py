@@ -6,11 +6,27 @@ to change. This template is a working (if naive) method, a constant-time-headway
 whose headway is fitted to the demonstrations by least squares, so the contract suite runs
 it like any other plugin. ``listed = False`` keeps it out of default sweeps.
 
-Contract (see ``benchmark/plugins.py``):
+Contract (``benchmark/api.py``; import only from ``benchmark``, never from another plugin:
+shared learner code lives in ``benchmark/learners/``):
     * ``fit(ctx)``: learn from ``ctx.demos`` (arrays of observations, actions, positions,
       speeds); ``ctx.make_env()`` gives a controlled simulation whose steps count against
       ``ctx.budget``; ``ctx.log({...})`` records diagnostics, ``ctx.progress(frac)`` the bar.
     * ``policy()``: a ``SpeedPolicy`` (``act(obs, ids) -> speeds``) or a ``SumoModel``.
+    * ``save(folder)`` (optional): write what was learned into the run's artifacts.
+
+Optional hooks, each with a default on ``Method`` (override only what applies):
+    * ``learned_reward(obs, act=None) -> rewards``: for a method that learns a reward. The
+      reward-recovery protocol scores its rank correlation with the true reward; dynamics
+      transfer retrains a policy on it. ``Method.learns_reward()`` says whether you did.
+    * ``warm_start() -> BetaPolicy | None``: the policy network dynamics-transfer retraining
+      starts from (e.g. ``benchmark.learners.adversarial.AdversarialMethod`` returns its
+      generator).
+    * ``reference = True`` and ``role = "reference"`` (or ``"expert"`` for the demonstrations'
+      own driver): a reference row, shown apart and never "best".
+    * ``order`` (place in tables and figures, lower first) and ``color`` (figures).
+    * ``smoke = {...}`` and ``profile_params = {"ci": {...}}``: parameter overrides per profile
+      (names are checked against ``Params``).
+    * ``listed = False``: out of default sweeps (still tested), as this template is.
 """
 
 from __future__ import annotations
@@ -47,6 +63,8 @@ class TemplateHeadway(Method):
     notes = "Example plugin; not part of the benchmark's default method set."
     protocols = ("trajectory",)
     listed = False
+    order = 100  # the default; a lower number lists the method earlier
+    color = ""  # "" picks a stable colour from the name
 
     @dataclass
     class Params:
