@@ -174,8 +174,8 @@ class FitContext:
         ctx = self
         base: Any = sim_class(self.scenario)
 
-        class _Charged(base):  # type: ignore[misc, valid-type]
-            def _advance(self) -> list[str]:  # type: ignore[override]
+        class _Charged(base):
+            def _advance(self) -> list[str]:
                 ctx.sim_steps_used += 1
                 return super()._advance()
 

@@ -38,7 +38,7 @@ def libsumo() -> ModuleType:
             # libsumo 1.28 was built against Arrow 23 and warns beside a newer pyarrow; the
             # warning is about an optional parquet output we never use.
             warnings.simplefilter("ignore")
-            import libsumo as _libsumo  # type: ignore[import-not-found]
+            import libsumo as _libsumo
     except Exception as exc:  # ImportError, or a broken shared library (OSError)
         raise SumoUnavailableError(f"cannot import libsumo ({exc!r}). {_INSTALL_HINT}") from exc
     return _libsumo
@@ -52,7 +52,7 @@ def sumolib() -> ModuleType:
         SumoUnavailableError: if sumolib cannot be imported.
     """
     try:
-        import sumolib as _sumolib  # type: ignore[import-not-found]
+        import sumolib as _sumolib
     except Exception as exc:
         raise SumoUnavailableError(f"cannot import sumolib ({exc!r}). {_INSTALL_HINT}") from exc
     return _sumolib
@@ -65,7 +65,7 @@ def sumo_home() -> Path:
     if env and Path(env).is_dir():
         return Path(env)
     try:
-        import sumo as _sumo  # type: ignore[import-not-found]
+        import sumo as _sumo
     except Exception as exc:
         raise SumoUnavailableError(f"cannot find SUMO_HOME ({exc!r}). {_INSTALL_HINT}") from exc
     return Path(_sumo.SUMO_HOME)
@@ -84,7 +84,7 @@ def tool(name: str) -> str:
     # (libsumo 1.28 does so if SUMO_HOME is unset): data files only, no bin/. The tools then
     # live in the eclipse-sumo package.
     try:
-        import sumo as _sumo  # type: ignore[import-not-found]
+        import sumo as _sumo
 
         cand = Path(_sumo.SUMO_HOME) / "bin" / name
         if cand.is_file():

@@ -101,7 +101,7 @@ class GAILDiscriminator(Discriminator):
         super().__init__()
         self.net = mlp(obs_dim + 1, hidden, 1, 1.0)
 
-    def logit(self, z, a, z_next, terminal, logp):  # type: ignore[override]
+    def logit(self, z, a, z_next, terminal, logp):
         return self.net(torch.cat([z, a[:, None]], dim=1)).squeeze(-1)
 
 
@@ -122,7 +122,7 @@ class AIRLDiscriminator(Discriminator):
         h, h_next = self.shaping_net(z).squeeze(-1), self.shaping_net(z_next).squeeze(-1)
         return self.reward(z) + self.gamma * (1.0 - terminal) * h_next - h
 
-    def logit(self, z, a, z_next, terminal, logp):  # type: ignore[override]
+    def logit(self, z, a, z_next, terminal, logp):
         return self.f(z, z_next, terminal) - logp
 
 

@@ -34,7 +34,7 @@ from torch import nn
 try:  # a dependency of scikit-learn, hence always installed with this project
     from threadpoolctl import ThreadpoolController
 except ImportError:  # pragma: no cover
-    ThreadpoolController = None  # type: ignore[assignment,misc]
+    ThreadpoolController = None
 
 #: Use the numpy loops in ``PSTRPO._update`` (critic) and
 #: ``AdversarialTrainer.train_discriminator``; ``False`` restores the torch autograd loops
