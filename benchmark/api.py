@@ -202,6 +202,11 @@ class FitContext:
 # ---------------------------------------------------------------------------------------------
 
 
+@dataclass
+class _NoParams:
+    """No parameters."""
+
+
 class Method:
     """Base class of every method plugin (see the module docstring for the contract)."""
 
@@ -230,12 +235,14 @@ class Method:
     #: Colour in figures (any matplotlib colour, e.g. "#1f77b4"); "" picks a stable one.
     color: ClassVar[str] = ""
 
-    @dataclass
-    class Params:
-        """No parameters."""
+    #: The parameters' dataclass. A subclass replaces it, by a nested ``@dataclass class
+    #: Params`` or by assigning one (``Params = SharedParams``); typed ``type[Any]`` so that
+    #: either form type-checks and ``self.params.<field>`` reads the subclass's fields.
+    Params: ClassVar[type[Any]] = _NoParams
 
     def __init__(self, params: Any = None) -> None:
-        self.params = params if params is not None else self.Params()
+        #: An instance of the subclass's :attr:`Params`.
+        self.params: Any = params if params is not None else self.Params()
 
     def fit(self, ctx: FitContext) -> None:
         """Learn from ``ctx.demos`` (and simulations from ``ctx.make_env``)."""

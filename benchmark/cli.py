@@ -354,7 +354,7 @@ def cmd_cite(args: argparse.Namespace) -> int:
           if args.suite else "", end="")
     seen = set()
     for n in names:
-        cite = get_plugin(n, plugins).cls.cite.strip()
+        cite = get_plugin(n, plugins).require_cls().cite.strip()
         if cite and cite not in seen:
             seen.add(cite)
             print(cite + "\n")

@@ -60,6 +60,16 @@ class PluginInfo:
         """True if the plugin imported and passed validation."""
         return self.cls is not None
 
+    def require_cls(self) -> type[Method]:
+        """The class of an available plugin.
+
+        Raises:
+            PluginError: if the plugin is unavailable (with the reason).
+        """
+        if self.cls is None:
+            raise PluginError(f"method {self.name!r} is unavailable: {self.error}")
+        return self.cls
+
     def meta(self) -> dict[str, Any]:
         """Description, citation, parameters and flags for reports."""
         if self.cls is None:

@@ -92,7 +92,7 @@ def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[st
         why = task_unavailable_reason(task)
         prof = task.profile(profile)
         for info in infos:
-            cls = info.cls
+            cls = info.require_cls()
             if why:
                 skipped.append(SkippedCell(task.id, cls.name, why))
                 continue

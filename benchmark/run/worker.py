@@ -281,7 +281,7 @@ def _run(spec: RunSpec, tmp: Path, manifest: dict[str, Any], diag: Any,
     if built is not None:  # a learned expert (reward-optimal): the Expert row drives with it
         expert_policy, manifest["expert"] = built
     progress.stage = "fit"
-    cls = info.cls
+    cls = info.require_cls()
     method = cls(cls.Params(**spec.params))
 
     def log(row: dict[str, Any]) -> None:
