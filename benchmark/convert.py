@@ -341,14 +341,24 @@ class _Link:
     to_edge: str
 
 
+def _attr(el: ET.Element, key: str, net_xml: Path) -> str:
+    """An attribute netconvert always writes on ``el``; its absence means a broken net."""
+    value = el.get(key)
+    if value is None:
+        raise ConversionError(f"{net_xml}: a <{el.tag}> element has no {key!r} attribute "
+                              f"({dict(el.attrib)})")
+    return value
+
+
 def _tls_links(net_xml: Path) -> dict[str, list[_Link]]:
     """Read each traffic light's controlled links (linkIndex -> from/to edge) from a net."""
     out: dict[str, dict[int, _Link]] = {}
     for _, el in ET.iterparse(net_xml):
-        if el.tag == "connection" and el.get("tl") is not None:
-            tl = el.get("tl")
-            idx = int(el.get("linkIndex"))
-            out.setdefault(tl, {})[idx] = _Link(idx, el.get("from"), el.get("to"))
+        tl = el.get("tl")
+        if el.tag == "connection" and tl is not None:
+            idx = int(_attr(el, "linkIndex", net_xml))
+            out.setdefault(tl, {})[idx] = _Link(idx, _attr(el, "from", net_xml),
+                                                _attr(el, "to", net_xml))
     return {tl: [d[i] for i in sorted(d)] for tl, d in out.items()}
 
 
@@ -357,9 +367,9 @@ def _responses(net_xml: Path) -> dict[str, list[str]]:
     out: dict[str, list[str]] = {}
     for _, el in ET.iterparse(net_xml):
         if el.tag == "junction" and el.get("type") != "internal":
-            reqs = sorted(el.findall("request"), key=lambda r: int(r.get("index")))
+            reqs = sorted(el.findall("request"), key=lambda r: int(_attr(r, "index", net_xml)))
             if reqs:
-                out[el.get("id")] = [r.get("response") for r in reqs]
+                out[_attr(el, "id", net_xml)] = [_attr(r, "response", net_xml) for r in reqs]
     return out
 
 

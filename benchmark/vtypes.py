@@ -48,17 +48,23 @@ def write_vtype_variant(scenario: Scenario, tag: str, model: str, params: dict[s
     if per_vehicle:
         insert_at = len(base_types)
         for veh in root.findall("vehicle"):
-            over = per_vehicle.get(veh.get("id"))
+            vid = veh.get("id")
+            over = per_vehicle.get(vid) if vid is not None else None
             if not over:
                 continue
-            base = base_types[veh.get("type")]
-            nt = ET.Element("vType", dict(base.attrib))
-            nt.set("id", f"{base.get('id')}_{veh.get('id')}")
+            base_vt = base_types.get(veh.get("type"))
+            if base_vt is None:
+                raise ValueError(f"{base or scenario.route_file}: vehicle {vid!r} has type "
+                                 f"{veh.get('type')!r}, not a vType of the file: cannot "
+                                 "give it its own vType")
+            vt_id = f"{base_vt.get('id')}_{vid}"
+            nt = ET.Element("vType", dict(base_vt.attrib))
+            nt.set("id", vt_id)
             for k, v in over.items():
                 nt.set(k, _fmt(v))
             root.insert(insert_at, nt)
             insert_at += 1
-            veh.set("type", nt.get("id"))
+            veh.set("type", vt_id)
     ET.indent(root, space="    ")
     text = ET.tostring(root, encoding="unicode") + "\n"
     h = hashlib.sha256(text.encode()).hexdigest()[:12]

@@ -137,12 +137,14 @@ def expert_route_file(scenario: Scenario, expert: SumoModelExpert) -> Path:
     """Route file in which SUMO's model drives every vehicle as the expert does."""
     if not isinstance(expert, SumoModelExpert):
         raise ValueError(f"expert {expert.name!r} is not a SUMO model")
-    per_vehicle = None
+    per_vehicle: dict[str, dict[str, float]] | None = None
     if expert.hetero:
         rng = np.random.default_rng(expert.population_seed)
         ids = [el.get("id") for _, el in ET.iterparse(scenario.route_file) if el.tag == "vehicle"]
         per_vehicle = {}
         for vid in ids:
+            if vid is None:
+                raise ValueError(f"{scenario.route_file}: a <vehicle> has no 'id'")
             per_vehicle[vid] = {
                 k: float(np.clip(rng.normal(m, s), lo, hi))
                 for k, (m, s, lo, hi) in sorted(expert.hetero.items())
