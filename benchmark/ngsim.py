@@ -142,7 +142,7 @@ def _frozen_array(value: Any, dtype: type, name: str) -> np.ndarray:
         raise ValueError(f"{name}: expected a 1-D array, got shape {arr.shape}")
     if dtype is np.int64 and arr.size and not np.issubdtype(arr.dtype, np.integer):
         raise ValueError(f"{name}: expected integers, got dtype {arr.dtype}")
-    out = np.array(arr, dtype=dtype, copy=True)
+    out: np.ndarray = np.array(arr, dtype=dtype, copy=True)
     out.setflags(write=False)
     return out
 

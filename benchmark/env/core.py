@@ -815,16 +815,16 @@ class TrafficSim:
                 for c in range(chain.shape[1]):
                     lane_c = chain[:, c]
                     valid = (lane_c >= 0) & ~found & (dist < FAR)
-                    j = np.where(valid, rear[np.maximum(lane_c, 0)], -1)
-                    hit = valid & (j >= 0)
+                    rear_c = np.where(valid, rear[np.maximum(lane_c, 0)], -1)
+                    hit = valid & (rear_c >= 0)
                     if hit.any():
                         h = heads[hit]
-                        jj = j[hit]
-                        g = dist[hit] + pos[jj] - lengths[jj]
-                        ok = (g < FAR) & (g < gap[h])
+                        jj = rear_c[hit]
+                        gap_c = dist[hit] + pos[jj] - lengths[jj]
+                        ok = (gap_c < FAR) & (gap_c < gap[h])
                         lead_spd[h[ok]] = spd[jj[ok]]
                         lead_pos[h[ok]] = pos[jj[ok]]
-                        gap[h[ok]] = g[ok]
+                        gap[h[ok]] = gap_c[ok]
                         found |= hit
                     dist = dist + np.where(valid & ~hit, self._lane_len[np.maximum(lane_c, 0)],
                                            0.0)
@@ -880,7 +880,14 @@ def _vehicle_ids(route_file: Path) -> list[str]:
     """Vehicle ids of a route file in file order (the ``possible_agents``)."""
     import xml.etree.ElementTree as ET
 
-    return [el.get("id") for _, el in ET.iterparse(route_file) if el.tag == "vehicle"]
+    ids: list[str] = []
+    for _, el in ET.iterparse(route_file):
+        if el.tag == "vehicle":
+            vid = el.get("id")
+            if vid is None:
+                raise ValueError(f"{route_file}: a <vehicle> has no 'id' ({dict(el.attrib)})")
+            ids.append(vid)
+    return ids
 
 
 def _max_speed(route_file: Path) -> float:

@@ -827,10 +827,10 @@ def map_track(track: NgsimTrack, geo: NetGeometry, *, t0_ms: int,
         j0, dpos, short = geo.point_before_end(in_chain, position[a0])
     edges += in_chain[j0:]
     for v, _, _ in visits[:-1]:
-        chain = _exit_chain(v.int_id, v.exit, "")
-        assert chain is not None  # consecutive visits are on the arterial (checked above)
-        _check_connection(geo, edges[-1], chain[0], v)
-        edges += chain
+        between = _exit_chain(v.int_id, v.exit, "")
+        assert between is not None  # consecutive visits are on the arterial (checked above)
+        _check_connection(geo, edges[-1], between[0], v)
+        edges += between
     _check_connection(geo, edges[-1], out_chain[0], vl)
     first_exit = len(edges)
     edges += out_chain
