@@ -230,7 +230,10 @@ def record(sim: Any, policy: Any = None, *, meta: dict[str, Any] | None = None) 
         add(sim.time, sim.current_state(), obs, obs[:, m + 3], np.zeros(n, dtype=bool),
             np.ones(n, dtype=bool))
     dims = {"obs": (0, sim.obs_dim)}
-    arrays = {c: (np.concatenate(v) if v else np.zeros(dims.get(c, (0,)))) for c, v in rows.items()}
+    # Any: these are Demonstrations' keyword arguments (its array fields), which mypy cannot
+    # tell from its other fields (meta, source) by key.
+    arrays: dict[str, Any] = {
+        c: (np.concatenate(v) if v else np.zeros(dims.get(c, (0,)))) for c, v in rows.items()}
     arrays["vehicle"] = arrays["vehicle"].astype(np.int32)
     arrays["lane"] = arrays["lane"].astype(np.int32)
     arrays["obs"] = arrays["obs"].astype(np.float32)

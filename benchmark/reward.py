@@ -78,7 +78,7 @@ RED_LIGHT_PENALTY = 10.0
 COLLISION_PENALTY = 10.0
 
 
-def safe_gap(v: np.ndarray) -> np.ndarray:
+def safe_gap(v: np.ndarray | float) -> np.ndarray:
     """The safe gap at speed ``v``: ``S0 + tau_h * v`` (``g_min`` at ``v_max``)."""
     return S0 + TAU_H * np.asarray(v, dtype=np.float64)
 

@@ -39,13 +39,16 @@ import json
 import math
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib import rc_context
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
+
+if TYPE_CHECKING:
+    from matplotlib.typing import RcKeyType
 
 #: Vehicles of the paper's case study (``fig:position-time``: "vehicles with id 20, 40, 60,
 #: 80 and 100").
@@ -87,7 +90,7 @@ _OTHER_COLORS: tuple[str, ...] = ("#bcbd22", "#17becf", "#393b79", "#637939", "#
                                   "#843c39", "#7b4173", "#3182bd")
 
 #: rcParams every figure is drawn and saved with.
-STYLE: dict[str, Any] = {
+STYLE: dict[RcKeyType, Any] = {
     "font.family": "DejaVu Sans",
     "font.size": 8.0,
     "axes.titlesize": 8.5,

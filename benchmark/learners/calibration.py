@@ -401,7 +401,8 @@ class Trial(NamedTuple):
         best_so_far: Lowest loss among trials ``1..index``.
     """
 
-    index: int
+    # The field shadows tuple.index (deliberately: a trial's number reads as trial.index).
+    index: int  # type: ignore[assignment]
     params: dict[str, float]
     value: float
     best_so_far: float

@@ -20,7 +20,7 @@ from __future__ import annotations
 import copy
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import torch
@@ -61,7 +61,7 @@ EXPERT_ACTION = "residual"
 
 #: PS-TRPO's value after a vehicle leaves the network when training on a reward (the expert,
 #: and every dynamics-transfer retraining): see :func:`train_reward_policy`.
-TERMINAL_VALUE = "bootstrap"
+TERMINAL_VALUE: Literal["zero", "bootstrap"] = "bootstrap"
 
 
 #: Half-width (m/s) of the expert's residual interval around the reward's greedy speed.
@@ -202,6 +202,8 @@ def lookahead_prior(obs_dim: int, dynamics: Any, step_length: float, v_max: floa
     (PS-TRPO keeps its start: NOTES.md), so it is the reward protocols' oracle row (IDM-obs).
     """
     window = action_space_for("residual", obs_dim, dynamics, step_length, v_max)[2]
+    if not isinstance(window, ResidualWindow):  # what action_space_for builds for "residual"
+        raise TypeError(f"expected a ResidualWindow for residual actions, got {window!r}")
     return window.greedy
 
 

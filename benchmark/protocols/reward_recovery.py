@@ -38,8 +38,11 @@ class RewardRecoveryProtocol(Protocol):
         if method.learns_reward():
             m["reward_rank_correlation"] = reward_rank_correlation(method.learned_reward,
                                                                    run.ctx.demos)
+            grid = reward_grid(method.learned_reward, run.ctx.demos)
+            # numpy's stub: mypy matches a **dict of arrays against savez_compressed's
+            # `allow_pickle: bool` too; the keys here are array names.
             np.savez_compressed(Path(run.ctx.workdir) / "reward_grid.npz",
-                                **reward_grid(method.learned_reward, run.ctx.demos))
+                                **grid)  # type: ignore[arg-type]
         rows = with_one_step({name: m}, {name: run.policy}, run.ctx.demos)
         return Evaluation(rows, steps)
 

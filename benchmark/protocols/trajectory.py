@@ -25,7 +25,10 @@ class TrajectoryProtocol(Protocol):
         """Roll the policy out once and compare with the demonstrations."""
         res = evaluate_trajectory(run.task, run.profile.horizon, run.policy, run.eval_seed,
                                   run.ctx.demos, scenario=run.scenario)
-        np.savez_compressed(run.run_dir / "trajectory.npz", **res.trajectory)
+        # numpy's stub: mypy matches a **dict of arrays against savez_compressed's
+        # `allow_pickle: bool` too; the keys here are array names.
+        np.savez_compressed(run.run_dir / "trajectory.npz",
+                            **res.trajectory)  # type: ignore[arg-type]
         return Evaluation({type(run.method).name: dict(res.metrics)}, res.sim_steps,
                           {"vehicle_steps_eval": res.vehicle_steps,
                            "sumo_command_eval": res.command})

@@ -139,7 +139,7 @@ def sweep(planned: list[PlannedRun], *, jobs: int = 1, force: bool = False,
                 emit("locked", pr, None)
             return
         seen = waiting.pop(rid, None)
-        man = read_manifest(rdir)
+        man = read_manifest(rdir) or {}  # {}: no readable manifest
         same = bool(man) and man.get("config_hash") == pr.spec.config_hash
         if seen is not None and same and manifest_bytes(rdir) != seen[1]:
             # The other runner completed it while we waited: take its outcome as it is.
