@@ -10,7 +10,7 @@
                                   SUMO (seconds once the venv exists)
     nox -s regression             run the ci profile and compare with committed references
     nox -s perf                   speed benchmarks (env step vs SUMO's; PS-AIRL vs the env)
-    nox -s lint                   ruff
+    nox -s lint                   ruff + mypy (benchmark/, configured in pyproject.toml)
 
 Sessions share one virtualenv per session name and reuse it, so a second call installs
 nothing. torch is pinned to 2.13.0, the CPU build that lies on this project's machines.
@@ -127,6 +127,10 @@ def perf(session: nox.Session) -> None:
 
 @nox.session
 def lint(session: nox.Session) -> None:
-    """Static checks."""
-    session.install("ruff>=0.5")
+    """Static checks: ruff, then mypy over benchmark/ ([tool.mypy] in pyproject.toml)."""
+    # The project and its dependencies, so that mypy reads the typed ones (numpy, torch,
+    # pydantic, matplotlib, ...); pandas stays untyped on purpose (no pandas-stubs).
+    _install(session)
+    session.install("ruff>=0.5", "mypy>=2.4", "types-PyYAML")
     session.run("ruff", "check", "benchmark", "methods", "tests", "scripts", "noxfile.py")
+    session.run("python", "-m", "mypy", "benchmark")
