@@ -14,7 +14,7 @@ from typing import Any
 
 import pandas as pd
 
-from benchmark.control import CONTROLS, DEFAULT_CONTROL
+from benchmark.control import CONTROL_SPECS, CONTROLS, DEFAULT_CONTROL
 from benchmark.datasets import DATASETS
 from benchmark.protocols import protocols
 
@@ -37,24 +37,11 @@ def protocol_title(name: str) -> str:
 #: is ``DEFAULT_CONTROL``: the tasks made before the key existed were all direct control.
 CONTROL_ORDER: tuple[str, ...] = CONTROLS
 
-#: Headings of the control groups of the HTML index.
-CONTROL_TITLES: dict[str, str] = {
-    "ceiling": "Ceiling control (the paper's semantics)",
-    "direct": "Direct control (learned safety; beyond the paper)",
-}
+#: Headings of the control groups of the HTML index (:data:`benchmark.control.CONTROL_SPECS`).
+CONTROL_TITLES: dict[str, str] = {c.name: c.heading for c in CONTROL_SPECS}
 
 #: One sentence per control saying what it means (task pages, index groups).
-CONTROL_NOTES: dict[str, str] = {
-    "ceiling": (
-        "A policy's speed is a ceiling: SUMO's safety layer (safe speed to the leader, right "
-        "of way, stop at red lights) may slow a vehicle below it, as CityFlow's did in the "
-        "paper."
-    ),
-    "direct": (
-        "A policy's speed is applied as is, SUMO's safety checks off: collisions and "
-        "red-light violations are counted, not prevented."
-    ),
-}
+CONTROL_NOTES: dict[str, str] = {c.name: c.note for c in CONTROL_SPECS}
 
 #: Caption sentence of every LaTeX table of direct-control tasks, so such a table is never
 #: mistaken for the paper's (ceiling-control) one.
