@@ -203,6 +203,48 @@ def test_class_attributes(name: str) -> None:
         assert getattr(cls, attr) is not getattr(Method, attr), f"{name}: must implement {attr}()"
 
 
+def test_profile_params_and_hooks_are_declared_on_the_api() -> None:
+    """Parameter overrides per profile, and the optional hooks, are part of benchmark.api."""
+    from benchmark.api import PluginError
+
+    class Probe(Method):
+        name = "Probe"
+        description = "A test plugin."
+
+        @dataclasses.dataclass
+        class Params:
+            a: int = 1
+            """A."""
+            b: int = 2
+            """B."""
+
+        smoke = {"a": 0}
+        profile_params = {"smoke": {"b": 3}, "ci": {"b": 5}}
+
+        def fit(self, ctx: FitContext) -> None: ...
+
+    validate_class(Probe)
+    assert dataclasses.asdict(Probe.make_params(profile="smoke")) == {"a": 0, "b": 3}
+    assert dataclasses.asdict(Probe.make_params(profile="ci")) == {"a": 1, "b": 5}
+    assert dataclasses.asdict(Probe.make_params(profile="paper")) == {"a": 1, "b": 2}
+    assert not Probe.learns_reward() and Probe().warm_start() is None
+    assert Probe.role == "method" and Probe.order == 100 and Probe.color == ""
+    Probe.profile_params = {"cj": {"b": 1}}
+    with pytest.raises(PluginError, match="unknown profiles \\['cj'\\]"):
+        validate_class(Probe)
+    Probe.profile_params = {"ci": {"bb": 1}}
+    with pytest.raises(PluginError, match="unknown parameter 'bb'; did you mean 'b'"):
+        validate_class(Probe)
+    Probe.profile_params = {}
+    Probe.role = "oracle"
+    with pytest.raises(PluginError, match="'role' must be one of method, expert, reference"):
+        validate_class(Probe)
+    # The repository's reward learners declare the hook; the reference rows do not.
+    assert PLUGINS["PS-AIRL"].cls.learns_reward() and PLUGINS["DeepIRL"].cls.learns_reward()
+    assert not PLUGINS["Const-Vmax"].cls.learns_reward()
+    assert PLUGINS["Expert"].cls.role == "expert"
+
+
 def _field_docs(params: type) -> tuple[str, set[str]]:
     """(class docstring, names of fields followed by an attribute docstring) from the source;
     a field documented in a dataclass base (a variant plugin's Params subclass) counts."""
@@ -250,7 +292,8 @@ def test_smoke_overrides_are_valid(name: str) -> None:
     assert not unknown, f"{name}: smoke overrides name unknown parameters {sorted(unknown)}"
     smoke = cls.make_params(profile=PROFILE)
     default = cls.make_params(profile="ci")
-    assert dataclasses.asdict(default) == dataclasses.asdict(cls.Params())
+    assert dataclasses.asdict(default) == dataclasses.asdict(
+        cls.Params(**cls.profile_params.get("ci", {})))
     try:
         hints = typing.get_type_hints(cls.Params)
     except Exception:  # unresolvable annotations: fall back to the defaults' types
