@@ -36,6 +36,10 @@ EPILOG = textwrap.dedent("""
       python -m benchmark run --profile paper --dry-run     # show the grid and what is cached
       python -m benchmark report --profile ci --out reports/ci
       python -m benchmark cite --methods PS-AIRL MA-GAIL
+
+    Your own protocol or expert: one file defining PROTOCOL (benchmark.protocols.base.Protocol)
+    or EXPERTS (a list of benchmark.experts.base.Expert), named in LEARNSIM_PROTOCOL_PATH or
+    LEARNSIM_EXPERT_PATH (os.pathsep-separated files or folders); `list` shows what is found.
     """)
 
 
@@ -58,6 +62,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
+    from benchmark.experts import experts
+    from benchmark.protocols import protocols
     from benchmark.run.plan import task_unavailable_reason
 
     reg = _registry(args)
@@ -78,6 +84,13 @@ def cmd_list(args: argparse.Namespace) -> int:
         else:
             first = info.error.strip().splitlines()[0] if info.error else "?"
             print(f"  {name:18s} UNAVAILABLE: {first}  [{info.source}]")
+    print("\nProtocols (benchmark/protocols/, LEARNSIM_PROTOCOL_PATH):")
+    for p in protocols().values():
+        table = f"paper Table {p.table.number}" if p.table else "no paper table"
+        print(f"  {p.name:18s} expert kind {p.expert_kind:15s} {table}: {p.summary}")
+    print("\nExperts (benchmark/experts/, LEARNSIM_EXPERT_PATH):")
+    for e in experts().values():
+        print(f"  {e.name:18s} {e.kind:15s} {e.description}")
     return 0
 
 

@@ -74,6 +74,6 @@ EXPERTS: list[Expert] = [
     NgsimExpert(
         "ngsim", kind="imitation", model="data",
         description=("The recorded drivers of NGSIM Lankershim (16 June 2005, 0.1 s), "
-                     "mapped onto the LA net and replayed (benchmark/ngsim_map.py)."),
+                     "mapped onto the LA net and replayed (benchmark/ngsim_map/)."),
     ),
 ]
