@@ -50,7 +50,7 @@ and a red-light penalty large enough to stop that (100) made it brake into rear-
 collisions instead (31 in 300 s). Under the safe-gap form a vehicle stopped in a queue pays
 nothing, so a red light costs only the stop. Measured on HZ-3 at ``ci`` (300 s): SUMO's IDM
 scores -0.007 under it (-0.127 under the first form) and the reward's one-step lookahead
-driver -0.006 with 0 violations (``benchmark/protocols.py``, ``ResidualWindow``).
+driver -0.006 with 0 violations (``benchmark/learners/reward_rl.py``, ``ResidualWindow``).
 """
 
 from __future__ import annotations

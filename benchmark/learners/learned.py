@@ -22,7 +22,7 @@ from benchmark.learners.nets import BetaPolicy, adam
 
 
 class BetaSpeedPolicy:
-    """A :class:`~benchmark.plugins.SpeedPolicy` over a trained :class:`BetaPolicy`: one
+    """A :class:`~benchmark.api.SpeedPolicy` over a trained :class:`BetaPolicy`: one
     batched forward per step for every vehicle."""
 
     def __init__(self, policy: BetaPolicy, *, mode: str = "mode", seed: int = 0) -> None:

@@ -1,7 +1,7 @@
 """CFM-RS and CFM-TS recover a Krauss expert with known parameters (the sanity task).
 
 The expert of ``tiny/krauss-sanity-v0`` is Krauss with accel 1.5, decel 3.5, sigma 0.2,
-tau 1.4, minGap 2.0, speedFactor 0.9 (benchmark/experts.py). Its seed-to-seed noise floor is
+tau 1.4, minGap 2.0, speedFactor 0.9 (benchmark/experts/sumo_model.py). Its seed-to-seed noise floor is
 what the Expert row scores (the same model under another seed). Budget: 120 trials each.
 
 Tolerances, and why:
