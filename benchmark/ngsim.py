@@ -39,10 +39,12 @@ from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 # --------------------------------------------------------------------------------------------
 # Constants
@@ -398,6 +400,8 @@ def _numeric(
         NgsimFormatError: naming file, line and column of the first non-numeric, non-finite or
             (for integer columns) fractional value.
     """
+    import pandas as pd  # 0.3 s to import: only where an NGSIM file is read
+
     if pd.api.types.is_numeric_dtype(series.dtype) and not pd.api.types.is_bool_dtype(
         series.dtype
     ):
@@ -463,6 +467,8 @@ def iter_ngsim_rows(
     Raises:
         NgsimFormatError: missing columns, non-numeric values or CSV syntax errors.
     """
+    import pandas as pd  # 0.3 s to import: only where an NGSIM file is read
+
     path = Path(path)
     if chunksize < 1:
         raise ValueError(f"chunksize must be >= 1, got {chunksize}")

@@ -51,6 +51,11 @@ class Expert:
         """True if SUMO's own car-following model drives the expert's runs."""
         return False
 
+    @property
+    def is_learned(self) -> bool:
+        """True for a learned policy (``model == "policy"``): built with torch, once per task."""
+        return self.model == "policy"
+
     def definition(self) -> dict[str, Any]:
         """Everything that defines the expert's driving (hashed into cache keys)."""
         return {"name": self.name, "model": self.model}

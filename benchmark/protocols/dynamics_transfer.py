@@ -17,8 +17,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from benchmark.evaluate import with_one_step
-from benchmark.learners.learned import BetaSpeedPolicy
-from benchmark.learners.reward_rl import clone_policy, train_on_true_reward, train_reward_policy
 from benchmark.protocols.base import Evaluation, PaperTable, Protocol, ProtocolRun
 from benchmark.reward import evaluate_reward
 from benchmark.tasks import Task
@@ -37,6 +35,15 @@ class DynamicsTransferProtocol(Protocol):
 
     def evaluate(self, run: ProtocolRun) -> Evaluation:
         """The direct "(D)" row, then the retrained row (learned reward, or the Expert's)."""
+        # The registry imports this module whenever tasks are validated; the PS-TRPO trainer
+        # (torch, about 2 s) is loaded only when a transfer run is scored.
+        from benchmark.learners.learned import BetaSpeedPolicy
+        from benchmark.learners.reward_rl import (
+            clone_policy,
+            train_on_true_reward,
+            train_reward_policy,
+        )
+
         task, prof, ctx, method = run.task, run.profile, run.ctx, run.method
         name = type(method).name
         new = task.transfer_dynamics

@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.stats import spearmanr
 
 from benchmark.env.core import feature_index
 from benchmark.evaluate import with_one_step
@@ -49,6 +48,8 @@ class RewardRecoveryProtocol(Protocol):
 
 def reward_rank_correlation(learned: Callable[[np.ndarray], np.ndarray], demos: Any) -> float:
     """Spearman rank correlation of learned and true reward over the expert's states."""
+    from scipy.stats import spearmanr  # 1.3 s to import: only where a learned reward is scored
+
     n_lanes = len(demos.meta["lane_ids"])
     obs = np.asarray(demos.obs)
     true = handcrafted_reward(obs, n_lanes)

@@ -24,7 +24,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
 from benchmark import __version__
 from benchmark import sumo as _sumo
@@ -295,6 +294,8 @@ def _run(spec: RunSpec, tmp: Path, manifest: dict[str, Any], diag: Any,
     # Methods draw from their own seeded generators; global seeds make stray library
     # randomness reproducible too.
     np.random.seed(spec.seeds["train"] % (2**32))
+    import torch  # every fit may use it; imported here, not by the runner (2 s per process)
+
     torch.manual_seed(spec.seeds["train"])
     torch.set_num_threads(1)
     t0 = time.perf_counter()
@@ -336,15 +337,19 @@ def prepare_task(tasks_path: str, task_id: str, profile: str, demo_seed: int) ->
     """
     try:
         task = load_tasks(tasks_path).get(task_id)
-        # One torch thread, as in the runs: a learned expert's training (PS-TRPO, 32x32
-        # networks) is all small ops, where extra intra-op threads only contend with the other
-        # workers, and torch's float results depend on the thread count (measured: the same
-        # ci expert scored -0.138 with 1 thread, -0.118 with 2), so the cached expert would
-        # depend on the core count.
-        torch.set_num_threads(1)
         prof = task.profile(profile)
         scenario = build(task.dataset)
         expert = expert_for(task)
+        if expert.is_learned:
+            # One torch thread, as in the runs: a learned expert's training (PS-TRPO, 32x32
+            # networks) is all small ops, where extra intra-op threads only contend with the
+            # other workers, and torch's float results depend on the thread count (measured:
+            # the same ci expert scored -0.138 with 1 thread, -0.118 with 2), so the cached
+            # expert would depend on the core count. Other tasks never import torch here: it
+            # would add seconds to every prepare.
+            import torch
+
+            torch.set_num_threads(1)
         expert.demonstrations(task, prof.horizon, demo_seed, scenario=scenario)
         expert.policy(task, prof.horizon, demo_seed, scenario=scenario)
         return ""

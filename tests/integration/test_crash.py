@@ -24,7 +24,9 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -256,11 +258,35 @@ time.sleep(600)
 
 
 def hold_lock(run_dir: Path) -> subprocess.Popen[str]:
-    """A process that takes the run's lock and keeps it until it is killed."""
+    """A process that takes the run's lock and keeps it until it is killed (stop it with
+    :func:`release`)."""
     proc = subprocess.Popen([sys.executable, "-c", _HOLDER, str(run_dir)], cwd=REPO,
                             stdout=subprocess.PIPE, text=True)
     assert proc.stdout is not None and proc.stdout.readline().strip() == "held"
     return proc
+
+
+def release(holder: subprocess.Popen[str]) -> None:
+    """Kill the lock holder and reap it, its pipe closed (an open one is a ResourceWarning)."""
+    holder.kill()
+    holder.wait()
+    if holder.stdout is not None:
+        holder.stdout.close()
+
+
+def on_first(event: str, action: Callable[[], None], events: list[Any],
+             delay: float) -> Callable[[str, Any, Any], None]:
+    """A sweep callback that records events and runs ``action`` ``delay`` seconds after the
+    first ``event``: the test acts once the sweep is known to be waiting, however long the
+    sweep took to get there on a busy machine."""
+    timers: list[threading.Timer] = []
+
+    def callback(e: str, r: Any, m: Any) -> None:
+        events.append((e, (m or {}).get("status")))
+        if e == event and not timers:
+            timers.append(threading.Timer(delay, action))
+            timers[0].start()
+    return callback
 
 
 @pytest.mark.sumo
@@ -296,8 +322,7 @@ def test_lock_of_a_dead_holder_never_blocks(tmp_path: Path) -> None:
         assert ("  the locked runs are another runner's; run the same command again once it "
                 "is done to pick up any it did not finish") in proc.stdout
     finally:
-        holder.kill()
-        holder.wait()
+        release(holder)
     # The holder is dead (SIGKILL: it could not clean up). Its lock file is still on disk,
     # but the kernel dropped the flock with it: nothing is blocked.
     assert lock_path(run_dir).is_file()
@@ -317,20 +342,16 @@ def test_a_sweep_waits_for_a_locked_run_and_runs_it_when_the_holder_dies(tmp_pat
                    methods=["Expert"], results=results)
     run_dir = Path(runs[0].spec.run_dir)
     holder = hold_lock(run_dir)
-    killer = threading.Timer(2.0, holder.kill)
-    events: list[str] = []
+    events: list[tuple[str, str | None]] = []
     try:
-        killer.start()
         t0 = time.monotonic()
-        res = sweep(runs, on_event=lambda e, r, m: events.append(e))
+        res = sweep(runs, on_event=on_first("locked", holder.kill, events, 2.0))
         waited = time.monotonic() - t0
     finally:
-        killer.cancel()
-        holder.kill()
-        holder.wait()
+        release(holder)
     # It waited for the holder (never ran the run beside it), then ran it itself: the holder
     # died without recording anything.
-    assert events == ["locked", "start", "done"]
+    assert [e for e, _ in events] == ["locked", "start", "done"]
     assert waited >= 2.0
     assert res.finished == [runs[0].spec.run_id] and not res.locked and not res.by_other
     assert_store_is_whole(results, {str(run_dir.relative_to(results))})
@@ -354,14 +375,10 @@ def test_a_sweep_takes_a_run_another_runner_finished_while_it_waited(tmp_path: P
         (run_dir / "manifest.json").write_text(json.dumps(man))
         holder.kill()
 
-    timer = threading.Timer(1.5, other_runner_finishes)
     try:
-        timer.start()
-        res = sweep(runs, on_event=lambda e, r, m: events.append((e, (m or {}).get("status"))))
+        res = sweep(runs, on_event=on_first("locked", other_runner_finishes, events, 1.5))
     finally:
-        timer.cancel()
-        holder.kill()
-        holder.wait()
+        release(holder)
     assert events == [("locked", None), ("other", "finished")]
     assert res.by_other == [pr.spec.run_id] and not res.finished and not res.failed
     assert not leftovers(results)

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import REPO
+from helpers import REPO, TESTS
 from helpers import sim as _sim
 from pettingzoo.test import parallel_api_test
 
@@ -286,8 +286,9 @@ def test_same_seed_is_bit_identical_across_processes() -> None:
             "m = importlib.util.module_from_spec(spec)\n"
             "spec.loader.exec_module(m)\n"
             f"print('DIGEST', m.episode_digest(*{args!r}))\n")
+    # The repository and tests/ (this module imports the shared test helpers), as pytest has.
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
-        [str(REPO), *filter(None, [os.environ.get("PYTHONPATH")])])}
+        [str(REPO), str(TESTS), *filter(None, [os.environ.get("PYTHONPATH")])])}
     out = subprocess.run([sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True,
                          text=True, timeout=120, check=True).stdout
     # libsumo may print its own notices to stdout: take our marked line only.

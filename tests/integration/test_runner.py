@@ -26,7 +26,7 @@ import pandas as pd
 import pytest
 from helpers import REPO, TEST_PLUGINS, cli, leftovers, run_folders, strict_json, tasks_copy
 
-from benchmark.plugins import discover
+from benchmark.plugins import _file_hash, discover
 from benchmark.run.plan import plan
 from benchmark.run.spec import EVAL_VERSION, PlannedRun
 from benchmark.run.store import iter_manifests, read_manifest
@@ -205,7 +205,8 @@ def test_changed_params_plugin_file_or_task_make_runs_stale(
     assert res.finished == [edited_run.spec.run_id], res.failed
     man = read_manifest(Path(edited_run.spec.run_dir))
     assert man["config_hash"] == edited_run.spec.config_hash
-    assert man["plugin"]["sha256"] == hashlib.sha256(plugin.read_bytes()).hexdigest()
+    # The plugin's hash: its file and the harness modules it imports (benchmark.api ...).
+    assert man["plugin"]["sha256"] == _file_hash(plugin) == edited_run.spec.plugin_hash
     assert plan_one(plugins2).state == "cached"
     assert leftovers(results) == []
 
@@ -407,13 +408,15 @@ def test_manifest_has_the_required_fields(clean_sweep: Any) -> None:
     # Plugin file and code versions.
     src = Path(man["plugin"]["source"])
     assert src == REPO / "methods" / "expert.py"
-    # The plugin's code hash: its file and the methods modules it imports (Expert uses
-    # _learned.py, and through it _action.py and _nets.py, for the reward-optimal expert),
-    # in the order they are hashed.
+    # The plugin's code hash: its file and every project module it imports (the Expert row
+    # uses the plugin API and the expert registry), in the order they are hashed.
     from benchmark.plugins import plugin_dependencies
 
     deps = plugin_dependencies(src)
-    assert [d.name for d in deps] == ["expert.py", "_action.py", "_learned.py", "_nets.py"]
+    names = [d.relative_to(REPO).as_posix() for d in deps]
+    assert names[0] == "methods/expert.py"
+    assert {"benchmark/api.py", "benchmark/experts/__init__.py"} <= set(names)
+    assert not [n for n in names[1:] if n.startswith("methods/")]
     h = hashlib.sha256()
     for d in deps:
         h.update(d.name.encode() + b"\0" + hashlib.sha256(d.read_bytes()).digest())
