@@ -345,6 +345,8 @@ class BetaPolicy(nn.Module):
         obs_arr = np.asarray(obs, dtype=np.float32).reshape(-1, self.obs_dim)
         if obs_arr.shape[0] == 0:
             return np.zeros(0, dtype=np.float32)
+        if not obs_arr.flags.writeable:  # demonstrations are read-only; torch wants to own it
+            obs_arr = obs_arr.copy()
         d = self.dist(torch.from_numpy(obs_arr))
         if deterministic:
             x = d.mean.clamp(UNIT_EPS, 1.0 - UNIT_EPS).numpy()
