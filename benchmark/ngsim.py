@@ -606,6 +606,8 @@ def read_ngsim(
             lists the locations seen).
         ValueError: invalid arguments.
     """
+    import pandas as pd  # 0.3 s to import: only where an NGSIM file is read
+
     if gap_frames < 1:
         raise ValueError(f"gap_frames must be >= 1, got {gap_frames}")
     if min_frames < 1:
