@@ -50,19 +50,28 @@ class BC(Method):
         """Action parameterisation (benchmark/learners/action.py): "speed" (default), "window" or "accel"."""
         eval_mode: str = "mode"
         """How the policy acts in evaluation: "mode" (most likely action), "mean" or "sample"."""
+        features: str = "all"
+        """Policy input: "all" (the observation as the environment gives it: the lane one-hot
+        and the physical features, the paper's) or "physical" (the physical features alone;
+        NOTES.md measures the one-hot as what breaks the fit, issue #20)."""
 
     smoke = {"epochs": 2}
 
     def fit(self, ctx: FitContext) -> None:
         d = ctx.demos
         high = float(d.meta.get("v_max", 11.11))
+        if self.params.features not in ("all", "physical"):
+            raise ValueError(f"features must be 'all' or 'physical', got {self.params.features!r}")
+        # The physical features follow the lane one-hot in every observation row.
+        self._first = 0 if self.params.features == "all" else len(d.meta["lane_ids"])
+        obs = np.asarray(d.obs)[:, self._first:]
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(ctx.seed)
-            self.net = new_speed_policy(d.obs.shape[1], high, action=self.params.action,
+            self.net = new_speed_policy(obs.shape[1], high, action=self.params.action,
                                         dynamics=ctx.task.dynamics,
                                         step_length=ctx.task.step_length,
                                         hidden=tuple(self.params.hidden))
-        fit_bc(self.net, d.obs, policy_actions(self.net, d.obs, d.action), epochs=self.params.epochs,
+        fit_bc(self.net, obs, policy_actions(self.net, obs, d.action), epochs=self.params.epochs,
                batch_size=self.params.batch_size, lr=self.params.lr,
                rng=np.random.default_rng(ctx.seed), log=ctx.log, progress=ctx.progress)
         self._seed = ctx.seed
@@ -73,9 +82,22 @@ class BC(Method):
                     "speed_window": None if window is None else window.to_dict()},
                    Path(folder) / "model.pt")
 
-    def policy(self) -> BetaSpeedPolicy:
-        return BetaSpeedPolicy(self.net, mode=self.params.eval_mode, seed=self._seed)
+    def policy(self) -> BetaSpeedPolicy | _InputColumns:
+        pol = BetaSpeedPolicy(self.net, mode=self.params.eval_mode, seed=self._seed)
+        return pol if self._first == 0 else _InputColumns(pol, self._first)
 
-    def warm_start(self) -> BetaPolicy:
-        """The fitted actor: dynamics-transfer retraining starts from it."""
-        return self.net
+    def warm_start(self) -> BetaPolicy | None:
+        """The fitted actor: dynamics-transfer retraining starts from it (not when it reads a
+        part of the observation only: the retraining drives it on the whole one)."""
+        return self.net if self._first == 0 else None
+
+
+class _InputColumns:
+    """A speed policy that reads the observation from column ``first`` on."""
+
+    def __init__(self, inner: BetaSpeedPolicy, first: int) -> None:
+        self.inner, self.first = inner, first
+
+    def act(self, obs: np.ndarray, ids: list[str]) -> np.ndarray:
+        """The inner policy's speeds on ``obs[:, first:]``."""
+        return self.inner.act(np.asarray(obs)[:, self.first:], ids)
