@@ -130,9 +130,18 @@ def test_repeated_sigkill_then_rerun_equals_an_uninterrupted_sweep(
         try:
             if not wait_for_line(log_path, r"^4 runs: ", proc, 300):
                 continue
-            t_end = time.monotonic() + delay
-            while time.monotonic() < t_end and proc.poll() is None:
-                time.sleep(0.02)
+            if k == 0:
+                # The first kill lands once a run is being written (its temporary folder
+                # exists), however long start-up takes on this machine: a fixed delay can fall
+                # before every run or between runs. The other kills keep random delays.
+                t_end = time.monotonic() + 300
+                while (time.monotonic() < t_end and proc.poll() is None
+                       and not [p for p in leftovers(results) if ".tmp-" in p.name]):
+                    time.sleep(0.01)
+            else:
+                t_end = time.monotonic() + delay
+                while time.monotonic() < t_end and proc.poll() is None:
+                    time.sleep(0.02)
             if proc.poll() is not None:
                 continue  # the sweep ended first: nothing left to interrupt
             workers = descendants(proc.pid)
