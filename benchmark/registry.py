@@ -8,13 +8,18 @@ Entries are loaded by file, not by ``import`` statements, so the import closure 
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import importlib
 import importlib.util
 import os
 import sys
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import ModuleType
+from typing import TypeVar
+
+T = TypeVar("T")
 
 
 class RegistryError(RuntimeError):
@@ -70,3 +75,19 @@ def entry_modules(package: str, folder: Path, env_var: str, attr: str) -> list[M
                for p in sorted(folder.glob("[!_]*.py"))]
     modules += [_load_file(p) for p in extra_files(env_var)]
     return [m for m in modules if hasattr(m, attr)]
+
+
+def lookup(kind: str, name: str, entries: Mapping[str, T],
+           listed: Sequence[str] | None = None) -> T:
+    """``entries[name]``, or a KeyError with a "did you mean" hint and the known names
+    (``listed`` gives their order in the message; default: the mapping's).
+
+    Raises:
+        KeyError: ``unknown <kind> 'name'. Did you mean ...? Known: ...``.
+    """
+    if name in entries:
+        return entries[name]
+    close = difflib.get_close_matches(name, list(entries), n=3)
+    hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+    known = ", ".join(listed if listed is not None else entries)
+    raise KeyError(f"unknown {kind} {name!r}.{hint} Known: {known}.")

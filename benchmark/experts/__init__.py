@@ -16,14 +16,13 @@ the task models stays free of SUMO and torch.
 
 from __future__ import annotations
 
-import difflib
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from benchmark.demos import Demonstrations
 from benchmark.env.make import build
 from benchmark.experts.base import EXPERT_KINDS, Expert
-from benchmark.registry import RegistryError, entry_modules
+from benchmark.registry import RegistryError, entry_modules, lookup
 from benchmark.scenario import Scenario
 
 if TYPE_CHECKING:
@@ -64,12 +63,7 @@ def expert_names() -> list[str]:
 
 def get_expert(name: str) -> Expert:
     """Look up an expert by name, with a "did you mean" hint."""
-    known = experts()
-    if name in known:
-        return known[name]
-    close = difflib.get_close_matches(name, list(known), n=3)
-    hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
-    raise KeyError(f"unknown expert {name!r}.{hint} Known: {', '.join(sorted(known))}.")
+    return lookup("expert", name, experts(), expert_names())
 
 
 def expert_for(task: Task) -> Expert:

@@ -15,11 +15,10 @@ the task models stays free of SUMO and torch.
 
 from __future__ import annotations
 
-import difflib
 from pathlib import Path
 
 from benchmark.protocols.base import Evaluation, PaperTable, Protocol, ProtocolRun
-from benchmark.registry import RegistryError, entry_modules
+from benchmark.registry import RegistryError, entry_modules, lookup
 
 #: Extra protocol files or folders, ``os.pathsep``-separated.
 PROTOCOL_PATH_ENV = "LEARNSIM_PROTOCOL_PATH"
@@ -53,12 +52,7 @@ def protocol_names() -> list[str]:
 
 def get_protocol(name: str) -> Protocol:
     """Look up a protocol by name, with a "did you mean" hint."""
-    known = protocols()
-    if name in known:
-        return known[name]
-    close = difflib.get_close_matches(name, list(known), n=3)
-    hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
-    raise KeyError(f"unknown protocol {name!r}.{hint} Known: {', '.join(known)}.")
+    return lookup("protocol", name, protocols())
 
 
 def reset_registry() -> None:
