@@ -16,7 +16,14 @@ import numpy as np
 import torch
 
 from benchmark.api import FitContext, Method
-from benchmark.learners.learned import BetaSpeedPolicy, fit_bc, new_speed_policy, policy_actions
+from benchmark.learners.features import EncodedPolicy, check_features, encode
+from benchmark.learners.learned import (
+    BetaSpeedPolicy,
+    bc_rows,
+    fit_bc,
+    new_speed_policy,
+    policy_actions,
+)
 from benchmark.learners.nets import BetaPolicy
 
 MICHIE_1990 = """@inproceedings{michie1990cognitive,
@@ -51,27 +58,28 @@ class BC(Method):
         eval_mode: str = "mode"
         """How the policy acts in evaluation: "mode" (most likely action), "mean" or "sample"."""
         features: str = "all"
-        """Policy input: "all" (the observation as the environment gives it: the lane one-hot
-        and the physical features, the paper's) or "physical" (the physical features alone;
-        NOTES.md measures the one-hot as what breaks the fit, issue #20)."""
+        """Policy input (benchmark/learners/features.py): "all" (the observation as the
+        environment gives it, lane one-hot and physical features: the paper's), "physical"
+        (without the one-hot) or "kinematic" (the physical features and six kinematic
+        quantities: closing speed, inverse gaps, stopping decelerations). NOTES.md measures
+        each (issue #20)."""
 
     smoke = {"epochs": 2}
 
     def fit(self, ctx: FitContext) -> None:
         d = ctx.demos
         high = float(d.meta.get("v_max", 11.11))
-        if self.params.features not in ("all", "physical"):
-            raise ValueError(f"features must be 'all' or 'physical', got {self.params.features!r}")
-        # The physical features follow the lane one-hot in every observation row.
-        self._first = 0 if self.params.features == "all" else len(d.meta["lane_ids"])
-        obs = np.asarray(d.obs)[:, self._first:]
+        check_features(self.params.features)
+        self._lanes = len(d.meta["lane_ids"])
+        raw_obs, speeds = bc_rows(d)
+        obs = encode(raw_obs, self._lanes, self.params.features)
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(ctx.seed)
             self.net = new_speed_policy(obs.shape[1], high, action=self.params.action,
                                         dynamics=ctx.task.dynamics,
                                         step_length=ctx.task.step_length,
                                         hidden=tuple(self.params.hidden))
-        fit_bc(self.net, obs, policy_actions(self.net, obs, d.action), epochs=self.params.epochs,
+        fit_bc(self.net, obs, policy_actions(self.net, obs, speeds), epochs=self.params.epochs,
                batch_size=self.params.batch_size, lr=self.params.lr,
                rng=np.random.default_rng(ctx.seed), log=ctx.log, progress=ctx.progress)
         self._seed = ctx.seed
@@ -79,25 +87,17 @@ class BC(Method):
     def save(self, folder: Path) -> None:
         window = self.net.speed_window
         torch.save({"policy": self.net.state_dict(),
-                    "speed_window": None if window is None else window.to_dict()},
+                    "speed_window": None if window is None else window.to_dict(),
+                    "features": self.params.features, "n_lanes": self._lanes},
                    Path(folder) / "model.pt")
 
-    def policy(self) -> BetaSpeedPolicy | _InputColumns:
+    def policy(self) -> BetaSpeedPolicy | EncodedPolicy:
         pol = BetaSpeedPolicy(self.net, mode=self.params.eval_mode, seed=self._seed)
-        return pol if self._first == 0 else _InputColumns(pol, self._first)
+        if self.params.features == "all":
+            return pol
+        return EncodedPolicy(pol, self._lanes, self.params.features)
 
     def warm_start(self) -> BetaPolicy | None:
-        """The fitted actor: dynamics-transfer retraining starts from it (not when it reads a
-        part of the observation only: the retraining drives it on the whole one)."""
-        return self.net if self._first == 0 else None
-
-
-class _InputColumns:
-    """A speed policy that reads the observation from column ``first`` on."""
-
-    def __init__(self, inner: BetaSpeedPolicy, first: int) -> None:
-        self.inner, self.first = inner, first
-
-    def act(self, obs: np.ndarray, ids: list[str]) -> np.ndarray:
-        """The inner policy's speeds on ``obs[:, first:]``."""
-        return self.inner.act(np.asarray(obs)[:, self.first:], ids)
+        """The fitted actor: dynamics-transfer retraining starts from it (not when it reads an
+        encoding of the observation: the retraining drives it on the observation itself)."""
+        return self.net if self.params.features == "all" else None

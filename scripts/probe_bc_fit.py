@@ -31,6 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from benchmark.env.core import N_FEATURES  # noqa: E402
 from benchmark.env.make import build  # noqa: E402
 from benchmark.experts import demonstrations_for  # noqa: E402
+from benchmark.learners.features import encode  # noqa: E402
 from benchmark.learners.learned import (  # noqa: E402
     BetaSpeedPolicy,
     fit_bc,
@@ -43,12 +44,12 @@ from benchmark.tasks import load_tasks  # noqa: E402
 
 
 def _beta(obs: np.ndarray, nxt: np.ndarray, *, task: object, v_max: float, hidden: tuple[int, ...],
-          epochs: int, action: str, seed: int) -> BetaSpeedPolicy:
+          epochs: int, action: str, seed: int, cosine: bool = False) -> BetaSpeedPolicy:
     torch.manual_seed(seed)
     pol = new_speed_policy(obs.shape[1], v_max, action=action, dynamics=task.dynamics,  # type: ignore[attr-defined]
                            step_length=task.step_length, hidden=hidden)  # type: ignore[attr-defined]
     fit_bc(pol, obs, policy_actions(pol, obs, nxt), epochs=epochs, batch_size=64, lr=1e-3,
-           rng=np.random.default_rng(seed))
+           rng=np.random.default_rng(seed), cosine=cosine)
     return BetaSpeedPolicy(pol)
 
 
@@ -83,7 +84,7 @@ def _mse(obs: np.ndarray, nxt: np.ndarray, *, hidden: tuple[int, ...], epochs: i
     return act
 
 
-def probe(task_id: str, profile: str, seed: int) -> pd.DataFrame:
+def probe(task_id: str, profile: str, seed: int, only: list[str]) -> pd.DataFrame:
     reg = load_tasks()
     task = reg.get(task_id)
     prof = task.profile(profile)
@@ -98,6 +99,7 @@ def probe(task_id: str, profile: str, seed: int) -> pd.DataFrame:
     obs, nxt = np.asarray(demos.obs, dtype=np.float32), np.asarray(demos.action, dtype=np.float32)
     tr, te = valid & ~held, valid & held
     phys = slice(m, m + N_FEATURES)
+    kin = "kinematic"
     rows = []
 
     def score(name: str, pred_te: np.ndarray, seconds: float) -> None:
@@ -118,6 +120,13 @@ def probe(task_id: str, profile: str, seed: int) -> pd.DataFrame:
     score("constant v_max", np.full(int(te.sum()), v_max), 0.0)
     variants = [
         ("BC Beta 2x32, 20 ep, all (paper)", "beta", slice(None), (32, 32), 20, "speed"),
+        ("BC Beta 2x32, 100 ep, physical, accel", "beta", phys, (32, 32), 100, "accel"),
+        ("BC Beta 2x32, 100 ep, kinematic", "beta", kin, (32, 32), 100, "speed"),
+        ("BC Beta 2x32, 100 ep, kinematic, accel", "beta", kin, (32, 32), 100, "accel"),
+        ("BC Beta 2x32, 300 ep, kinematic, accel", "beta", kin, (32, 32), 300, "accel"),
+        ("MSE 2x32, 100 ep, kinematic", "mse", kin, (32, 32), 100, ""),
+        ("BC Beta 2x32, 100 ep, kinematic, accel, cosine", "beta", kin, (32, 32), 100, "accel+cos"),
+        ("BC Beta 2x32, 300 ep, kinematic, accel, cosine", "beta", kin, (32, 32), 300, "accel+cos"),
         ("BC Beta 2x32, 100 ep, all", "beta", slice(None), (32, 32), 100, "speed"),
         ("BC Beta 2x32, 20 ep, physical", "beta", phys, (32, 32), 20, "speed"),
         ("BC Beta 2x32, 100 ep, physical", "beta", phys, (32, 32), 100, "speed"),
@@ -128,16 +137,18 @@ def probe(task_id: str, profile: str, seed: int) -> pd.DataFrame:
     ]
     for name, kind, cols, hidden, epochs, action in variants:
         t0 = time.perf_counter()
+        if only and not any(o in name for o in only):
+            continue
+        x_tr, x_te = ((encode(obs[tr], m, cols), encode(obs[te], m, cols)) if cols == kin
+                      else (obs[tr][:, cols], obs[te][:, cols]))
         if kind == "beta":
-            if action == "accel" and cols != slice(None):
-                continue
-            pol = _beta(obs[tr][:, cols], nxt[tr], task=task, v_max=v_max, hidden=hidden,
-                        epochs=epochs, action=action, seed=seed)
-            pred = pol.act(obs[te][:, cols], [])
+            pol = _beta(x_tr, nxt[tr], task=task, v_max=v_max, hidden=hidden,
+                        epochs=epochs, action=action.split("+")[0], seed=seed,
+                        cosine=action.endswith("+cos"))
+            pred = pol.act(x_te, [])
         else:
-            fn = _mse(obs[tr][:, cols], nxt[tr], hidden=hidden, epochs=epochs, seed=seed,
-                      v_max=v_max)
-            pred = fn(obs[te][:, cols])
+            fn = _mse(x_tr, nxt[tr], hidden=hidden, epochs=epochs, seed=seed, v_max=v_max)
+            pred = fn(x_te)
         score(name, np.asarray(pred, dtype=np.float64), time.perf_counter() - t0)
     return pd.DataFrame(rows)
 
@@ -149,9 +160,11 @@ def main() -> int:
     ap.add_argument("--profile", default="ci")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=None, help="write the table as CSV")
+    ap.add_argument("--only", nargs="*", default=[],
+                    help="run only the variants whose name contains one of these strings")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    table = pd.concat([probe(t, args.profile, args.seed) for t in args.tasks])
+    table = pd.concat([probe(t, args.profile, args.seed, args.only) for t in args.tasks])
     if args.out:
         table.to_csv(args.out, index=False)
     return 0

@@ -55,6 +55,7 @@ from benchmark.learners.action import action_space
 from benchmark.learners.learned import (
     BetaSpeedPolicy,
     ExpertTransitions,
+    bc_rows,
     fit_bc,
     policy_actions,
     policy_env,
@@ -434,15 +435,18 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
                        critic_epochs=p.generator_epochs, batch_size=p.batch_size,
                        hidden=tuple(p.hidden), seed=ctx.seed % (2**31),
                        terminal_value=p.exit_value, ent_coef=p.ent_coef,
-                       max_concentration=p.max_concentration or None)
+                       max_concentration=p.max_concentration or None, freeze_norm=True)
     low, high, window = action_space(p.action, obs_dim, ctx.task.dynamics,
                                      ctx.task.step_length, v_max)
     algo = PSTRPO(obs_dim, low, high, cfg)
     algo.policy.speed_window = window
+    bc_obs, bc_speed = bc_rows(demos)
     if p.bc_epochs > 0:
-        fit_bc(algo.policy, demos.obs, policy_actions(algo.policy, demos.obs, demos.action),
+        fit_bc(algo.policy, bc_obs, policy_actions(algo.policy, bc_obs, bc_speed),
                epochs=p.bc_epochs, batch_size=p.batch_size, lr=p.lr,
                rng=np.random.default_rng(ctx.seed), log=ctx.log)
+    else:  # the same frozen input statistics as with a warm start (PSTRPOConfig.freeze_norm)
+        algo.policy.norm.update(bc_obs)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(ctx.seed)
         if kind == "airl":

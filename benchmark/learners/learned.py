@@ -54,13 +54,27 @@ class BetaSpeedPolicy:
         return a if p.speed_window is None else p.speed_window.to_speed(np.asarray(obs), a)
 
 
+def bc_rows(demos: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The ``(obs, next-step speed)`` rows behavioural cloning may fit: every demonstration
+    row except a vehicle's terminal and truncated ones, whose action is made up (it repeats
+    the current speed: the vehicle left the network, or the horizon ended, before a next
+    speed existed; ``benchmark.demos``). Fitting them taught BC to hold its speed exactly
+    where the expert's last rows were (at exits, at the horizon)."""
+    keep = ~(np.asarray(demos.terminal, dtype=bool) | np.asarray(demos.truncated, dtype=bool))
+    return np.asarray(demos.obs)[keep], np.asarray(demos.action)[keep]
+
+
 def fit_bc(policy: BetaPolicy, obs: np.ndarray, actions: np.ndarray, *, epochs: int,
            batch_size: int, lr: float, rng: np.random.Generator,
-           log: Any = None, progress: Any = None, weight_decay: float = 0.0) -> list[float]:
+           log: Any = None, progress: Any = None, weight_decay: float = 0.0,
+           cosine: bool = False) -> list[float]:
     """Maximum-likelihood fit of the Beta actor to (observation, action) pairs.
 
     The policy's observation normaliser is set from the demonstrations first (and frozen), so
-    the same normalisation is used when the policy drives.
+    the same normalisation is used when the policy drives. With ``cosine`` the learning rate
+    decays from ``lr`` to 0 over the fit (a cosine schedule, per minibatch): at a constant
+    rate Adam's minibatch noise leaves a floor on the one-step error that more epochs do not
+    lower (NOTES.md, issue #20).
 
     Returns:
         Mean negative log-likelihood per epoch.
@@ -72,10 +86,16 @@ def fit_bc(policy: BetaPolicy, obs: np.ndarray, actions: np.ndarray, *, epochs: 
     opt = adam(policy.actor.parameters(), lr=lr, weight_decay=weight_decay)
     n = len(o)
     history: list[float] = []
+    total = epochs * ((n + batch_size - 1) // batch_size)
+    done = 0
     for ep in range(epochs):
         perm = rng.permutation(n)
         losses = []
         for s in range(0, n, batch_size):
+            if cosine:
+                for group in opt.param_groups:
+                    group["lr"] = lr * 0.5 * (1.0 + np.cos(np.pi * done / max(total, 1)))
+            done += 1
             idx = torch.from_numpy(perm[s:s + batch_size])
             nll = -policy.log_prob(o[idx], a[idx]).mean()
             opt.zero_grad()

@@ -260,6 +260,13 @@ class PSTRPOConfig:
     standard deviation of advantage."""
     max_concentration: float | None = None
     """Cap on the Beta's ``alpha + beta`` (``benchmark.learners.nets.BetaActor``); None: no cap."""
+    freeze_norm: bool = False
+    """Keep the policy's observation normaliser as it is instead of folding every rollout
+    into it. The adversarial learners freeze it at the demonstrations' statistics (set by
+    the BC warm start): their discriminator standardises with those same statistics, and a
+    normaliser that drifts with the generator's own rollouts changes what every input of the
+    warm-started actor means (issue #20). RL on a known reward (the reward-optimal expert)
+    keeps the running update, as sb3's VecNormalize does."""
     seed: int = 0
     """Seed of the numpy Generator and of the private torch RNG stream."""
 
@@ -716,6 +723,7 @@ class PSTRPO:
             reward_fn=reward_fn,
             rng=self.rng,
             cursor=self.cursor,
+            update_norm=not self.config.freeze_norm,
         )
         self.env_steps += ro.n_steps
         return ro

@@ -27,7 +27,7 @@ from benchmark.api import SumoModel
 from benchmark.demos import Demonstrations, record
 from benchmark.env.make import make_sim
 from benchmark.experts.sumo_model import EXPERTS as SUMO_EXPERTS
-from benchmark.learners.learned import BetaSpeedPolicy, fit_bc, policy_actions
+from benchmark.learners.learned import BetaSpeedPolicy, bc_rows, fit_bc, policy_actions
 from benchmark.learners.reward_rl import (
     EXPERT_ACTION,
     EXPERT_BC_EPOCHS,
@@ -82,7 +82,8 @@ def learned_expert(task: Any, horizon: float, seed: int, *, scenario: Any,
         torch.manual_seed(seed)
         pol = expert_policy(idm.obs.shape[1], v_max, EXPERT_ACTION, task.dynamics,
                              task.step_length)
-    fit_bc(pol, idm.obs, policy_actions(pol, idm.obs, idm.action), epochs=EXPERT_BC_EPOCHS,
+    bc_obs, bc_speed = bc_rows(idm)
+    fit_bc(pol, bc_obs, policy_actions(pol, bc_obs, bc_speed), epochs=EXPERT_BC_EPOCHS,
            batch_size=64, lr=1e-3, rng=np.random.default_rng(seed))
     steps = EXPERT_EPISODES * int(round(horizon / task.step_length))
     pol, selection = train_on_true_reward(scenario, task, horizon, pol, seed)

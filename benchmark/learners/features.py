@@ -1,0 +1,98 @@
+"""What a learned policy reads: the input encodings a plugin's ``features`` parameter names.
+
+The environment's observation (``benchmark.env.core``) is the lane one-hot followed by the
+physical features, in physical units. A policy network can read it as it is (``"all"``, the
+paper's input) or an encoding of it, computed row by row from the same observation (so any
+policy that uses one still acts on the observation alone):
+
+* ``"all"`` -- the observation unchanged (the paper's input; the default of the paper rows).
+* ``"physical"`` -- the physical features without the lane one-hot. NOTES.md (issue #20)
+  measures the one-hot as what breaks behavioural cloning's fit most: on gd it is 240 of 254
+  columns, and after standardisation each rare lane's column is a large, noisy input.
+* ``"kinematic"`` -- the physical features after six kinematic quantities that car-following
+  laws are written in and that a 2x32 ReLU network otherwise has to build from products and
+  quotients of its inputs: the closing speed ``v - v_leader``, the inverse gap
+  ``1 / (gap + 1)``, the deceleration that stopping behind the leader needs
+  ``(v^2 - v_leader^2)^+ / (2 (gap + 1))``, the gap to the stop line when the light ahead is
+  not green (``FAR`` otherwise: a closed stop line is a stopped obstacle), its inverse, and the
+  deceleration that stopping there needs, ``v^2 / (2 (d + 1))``. None of them names a
+  model's constants (no desired headway, no comfortable deceleration): they are the
+  quantities of Newtonian kinematics every law of the field shares (Treiber and Kesting 2013,
+  ch. 11), not IDM's formula.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from typing import Any
+
+from benchmark.env.core import FAR, N_FEATURES, feature_index
+
+#: The encodings a ``features`` parameter may name.
+FEATURE_SETS: tuple[str, ...] = ("all", "physical", "kinematic")
+#: Names of the columns ``"kinematic"`` puts before the physical features.
+KINEMATIC_NAMES: tuple[str, ...] = ("closing_speed", "inverse_gap", "leader_stop_decel",
+                                    "stopline_gap", "inverse_stopline_gap", "stopline_decel")
+
+
+def check_features(name: str) -> None:
+    """Raise a ValueError that names the choices if ``name`` is not an encoding."""
+    if name not in FEATURE_SETS:
+        raise ValueError(f"features must be one of {FEATURE_SETS}, got {name!r} "
+                         "(see benchmark/learners/features.py for what each means)")
+
+
+def input_width(name: str, n_lanes: int) -> int:
+    """Columns of encoding ``name`` for an observation with ``n_lanes`` one-hot columns."""
+    check_features(name)
+    if name == "all":
+        return n_lanes + N_FEATURES
+    return N_FEATURES + (len(KINEMATIC_NAMES) if name == "kinematic" else 0)
+
+
+def encode(obs: np.ndarray, n_lanes: int, name: str) -> np.ndarray:
+    """Encoding ``name`` of raw observations ``[N, n_lanes + N_FEATURES]`` (float32)."""
+    check_features(name)
+    obs = np.asarray(obs, dtype=np.float32).reshape(len(obs), n_lanes + N_FEATURES)
+    if name == "all":
+        return obs
+    phys = obs[:, n_lanes:]
+    if name == "physical":
+        return np.ascontiguousarray(phys)
+
+    def col(feature: str) -> np.ndarray:
+        return obs[:, feature_index(feature, n_lanes)].astype(np.float64)
+
+    v, v_lead, gap = col("speed"), col("leader_speed"), col("gap")
+    closed = (col("signal") < 0.999) & (col("exiting") < 0.5)
+    stop = np.where(closed, col("signal_distance"), FAR)
+    extra = np.stack([
+        v - v_lead,
+        1.0 / (np.maximum(gap, 0.0) + 1.0),
+        np.maximum(v * v - v_lead * v_lead, 0.0) / (2.0 * (np.maximum(gap, 0.0) + 1.0)),
+        stop,
+        1.0 / (np.maximum(stop, 0.0) + 1.0),
+        v * v / (2.0 * (np.maximum(stop, 0.0) + 1.0)),
+    ], axis=1)
+    # The added columns go first: the physical features stay the row's last N_FEATURES
+    # columns, where ``feature_index`` (and so an action window) finds them.
+    return np.concatenate([extra.astype(np.float32), phys], axis=1)
+
+
+class EncodedPolicy:
+    """A speed policy that acts on an encoding of the observation (:func:`encode`).
+
+    Args:
+        inner: The policy over the encoded rows (anything with ``act(obs, ids)``).
+        n_lanes: Width of the task's lane one-hot.
+        features: The encoding's name.
+    """
+
+    def __init__(self, inner: Any, n_lanes: int, features: str) -> None:
+        check_features(features)
+        self.inner, self.n_lanes, self.features = inner, int(n_lanes), features
+
+    def act(self, obs: np.ndarray, ids: list[str]) -> np.ndarray:
+        """The inner policy's speeds on the encoded ``obs``."""
+        return self.inner.act(encode(obs, self.n_lanes, self.features), ids)
