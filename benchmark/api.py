@@ -222,6 +222,10 @@ class Method:
     #: demonstrations' own driver re-run: the protocols' upper bound, treated as the ground
     #: truth, e.g. retrained on the true reward under dynamics transfer) or "reference".
     role: ClassVar[str] = "method"
+    #: A tuned method (a variant beyond the paper's settings, or one that needs more than the
+    #: paper's setting gives, e.g. a queryable expert): shown in its own group below the
+    #: paper's methods and never marked best among them (issue #20).
+    tuned: ClassVar[bool] = False
     #: Params overrides applied for the smoke profile (tests must run in seconds).
     smoke: ClassVar[dict[str, Any]] = {}
     #: Params overrides per profile name (e.g. ``{"ci": {"epochs": 20}}``); applied after

@@ -184,3 +184,19 @@ def one_step_error(predicted: np.ndarray, target: np.ndarray, obs: np.ndarray,
 
 __all__ = ["IdmParams", "idm_on_observation", "one_step_error", "state_classes",
            "STATE_CLASSES", "IDM_STEPPING"]
+
+
+class IdmObsPolicy:
+    """:func:`idm_on_observation` as a speed policy (``act(obs, ids)``): the ``IDM-obs``
+    reference row, and the ``idm`` expert's queryable stand-in for interactive learners
+    (``Expert.query_policy``, DAgger)."""
+
+    def __init__(self, n_lanes: int, v_max: float, step_length: float,
+                 params: IdmParams = IdmParams()) -> None:
+        self.n_lanes, self.v_max, self.step_length, self.params = (int(n_lanes), float(v_max),
+                                                                   float(step_length), params)
+
+    def act(self, obs: np.ndarray, ids: list[str]) -> np.ndarray:
+        """Next-step speeds for ``obs [N, n_lanes + N_FEATURES]``."""
+        return idm_on_observation(obs, self.n_lanes, self.v_max, step_length=self.step_length,
+                                  params=self.params)

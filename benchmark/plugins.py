@@ -74,10 +74,12 @@ class PluginInfo:
         """Description, citation, parameters and flags for reports."""
         if self.cls is None:
             return {"description": f"unavailable: {self.error}", "cite": "", "notes": "",
-                    "params": {}, "reference": False, "protocols": [], "role": "method",
+                    "params": {}, "reference": False, "tuned": False, "protocols": [],
+                    "role": "method",
                     "order": 100, "color": ""}
         return {"description": self.cls.description, "cite": self.cls.cite,
                 "notes": self.cls.notes, "reference": self.cls.reference,
+                "tuned": self.cls.tuned,
                 "listed": self.cls.listed, "role": self.cls.role, "order": self.cls.order,
                 "color": self.cls.color,
                 "protocols": list(self.cls.protocols),

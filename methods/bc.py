@@ -12,18 +12,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from benchmark.api import FitContext, Method
-from benchmark.learners.features import EncodedPolicy, check_features, encode
-from benchmark.learners.learned import (
-    BetaSpeedPolicy,
-    bc_rows,
-    fit_bc,
-    new_speed_policy,
-    policy_actions,
-)
+from benchmark.learners.features import EncodedPolicy, check_features
+from benchmark.learners.learned import BetaSpeedPolicy, acting_policy, bc_rows, clone
 from benchmark.learners.nets import BetaPolicy
 
 MICHIE_1990 = """@inproceedings{michie1990cognitive,
@@ -67,21 +60,12 @@ class BC(Method):
     smoke = {"epochs": 2}
 
     def fit(self, ctx: FitContext) -> None:
-        d = ctx.demos
-        high = float(d.meta.get("v_max", 11.11))
         check_features(self.params.features)
-        self._lanes = len(d.meta["lane_ids"])
-        raw_obs, speeds = bc_rows(d)
-        obs = encode(raw_obs, self._lanes, self.params.features)
-        with torch.random.fork_rng(devices=[]):
-            torch.manual_seed(ctx.seed)
-            self.net = new_speed_policy(obs.shape[1], high, action=self.params.action,
-                                        dynamics=ctx.task.dynamics,
-                                        step_length=ctx.task.step_length,
-                                        hidden=tuple(self.params.hidden))
-        fit_bc(self.net, obs, policy_actions(self.net, obs, speeds), epochs=self.params.epochs,
-               batch_size=self.params.batch_size, lr=self.params.lr,
-               rng=np.random.default_rng(ctx.seed), log=ctx.log, progress=ctx.progress)
+        self._lanes = len(ctx.demos.meta["lane_ids"])
+        obs, speeds = bc_rows(ctx.demos)
+        self.net = clone(obs, speeds, n_lanes=self._lanes,
+                         v_max=float(ctx.demos.meta.get("v_max", 11.11)), params=self.params,
+                         ctx=ctx)
         self._seed = ctx.seed
 
     def save(self, folder: Path) -> None:
@@ -92,10 +76,7 @@ class BC(Method):
                    Path(folder) / "model.pt")
 
     def policy(self) -> BetaSpeedPolicy | EncodedPolicy:
-        pol = BetaSpeedPolicy(self.net, mode=self.params.eval_mode, seed=self._seed)
-        if self.params.features == "all":
-            return pol
-        return EncodedPolicy(pol, self._lanes, self.params.features)
+        return acting_policy(self.net, n_lanes=self._lanes, params=self.params, seed=self._seed)
 
     def warm_start(self) -> BetaPolicy | None:
         """The fitted actor: dynamics-transfer retraining starts from it (not when it reads an

@@ -24,7 +24,7 @@ import numpy as np
 from benchmark.api import FitContext, Method
 from benchmark.experts import expert_for
 from benchmark.learners.reward_rl import lookahead_prior
-from benchmark.oracles import IdmParams, idm_on_observation
+from benchmark.oracles import IdmObsPolicy, IdmParams
 
 
 class _PriorPolicy:
@@ -33,17 +33,6 @@ class _PriorPolicy:
 
     def act(self, obs: np.ndarray, ids: list[str]) -> np.ndarray:
         return np.asarray(self.prior(obs), dtype=np.float64)
-
-
-class _IdmObsPolicy:
-    def __init__(self, n_lanes: int, v_max: float, step_length: float,
-                 params: IdmParams) -> None:
-        self.n_lanes, self.v_max, self.step_length, self.params = (n_lanes, v_max, step_length,
-                                                                   params)
-
-    def act(self, obs: np.ndarray, ids: list[str]) -> np.ndarray:
-        return idm_on_observation(obs, self.n_lanes, self.v_max, step_length=self.step_length,
-                                  params=self.params)
 
 
 class IdmObs(Method):
@@ -85,7 +74,7 @@ class IdmObs(Method):
         # speed policy (onestep_* metrics).
         ctx.progress(1.0)
 
-    def policy(self) -> _IdmObsPolicy | _PriorPolicy:
+    def policy(self) -> IdmObsPolicy | _PriorPolicy:
         if self._prior is not None:
             return _PriorPolicy(self._prior)
-        return _IdmObsPolicy(self._n_lanes, self._v_max, self._step, self._idm)
+        return IdmObsPolicy(self._n_lanes, self._v_max, self._step, self._idm)

@@ -110,6 +110,21 @@ class Expert:
         drives with it, and it is built once per task before the runs (``prepare``)."""
         return None
 
+    def query_policy(self, task: Task, demos: Demonstrations,
+                     expert_policy: Any) -> Any | None:
+        """A policy of the observation that labels any state as this expert would drive it:
+        what an interactive learner (``BC-DAgger``) may query on the states its own policy
+        visits. None (the default) means the expert cannot be queried (recorded drivers,
+        a heterogeneous or stochastic model); such learners then fail with that reason.
+
+        Args:
+            task: The task.
+            demos: Its demonstrations (their ``meta`` gives the lane one-hot's width and
+                v_max).
+            expert_policy: The learned expert's policy (``FitContext.expert_policy``), or None.
+        """
+        return None
+
     def rerun_policy(self, task: Task, scenario: Scenario, expert_policy: Any) -> Policy:
         """What drives the Expert row: the expert itself, re-run under the evaluation seed.
 

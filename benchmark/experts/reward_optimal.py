@@ -33,11 +33,11 @@ class RewardOptimalExpert(Expert):
     def rerun_policy(self, task: Task, scenario: Scenario,
                      expert_policy: Any) -> Any:
         """The trained policy drives, by its mode."""
-        from benchmark.learners.learned import BetaSpeedPolicy  # torch: see the module doc
+        return _mode_policy(task, expert_policy)
 
-        if expert_policy is None:
-            raise ValueError(f"task {task.id}: the reward-optimal expert's policy was not built")
-        return BetaSpeedPolicy(expert_policy)
+    def query_policy(self, task: Task, demos: Demonstrations, expert_policy: Any) -> Any:
+        """The trained policy itself, by its mode (what the demonstrations recorded)."""
+        return _mode_policy(task, expert_policy)
 
     def demonstrations(self, task: Task, horizon: float, seed: int, *, scenario: Scenario,
                        cache: Path | None = None) -> Demonstrations:
@@ -53,3 +53,12 @@ EXPERTS: list[Expert] = [
         description="PS-TRPO policy trained on the hand-crafted reward (paper Sec. 5.3).",
     ),
 ]
+
+
+def _mode_policy(task: Task, expert_policy: Any) -> Any:
+    """The trained expert policy acting by its mode."""
+    from benchmark.learners.learned import BetaSpeedPolicy  # torch: see the module doc
+
+    if expert_policy is None:
+        raise ValueError(f"task {task.id}: the reward-optimal expert's policy was not built")
+    return BetaSpeedPolicy(expert_policy)

@@ -30,6 +30,7 @@ from benchmark.api import SumoModel
 from benchmark.demos import Demonstrations, record
 from benchmark.env.make import make_sim
 from benchmark.experts.base import Expert
+from benchmark.oracles import IdmObsPolicy, IdmParams
 from benchmark.scenario import Scenario
 from benchmark.tasks import Task
 from benchmark.vtypes import write_vtype_variant
@@ -77,6 +78,21 @@ class SumoModelExpert(Expert):
     def route_file(self, task: Task, scenario: Scenario) -> Path:
         """The task's vehicles with this model's vType(s)."""
         return expert_route_file(scenario, self)
+
+    def query_policy(self, task: Task, demos: Demonstrations,
+                     expert_policy: Any) -> IdmObsPolicy | None:
+        """For a homogeneous IDM expert: its law on the observation (``IDM-obs``, one-step
+        MAE 0.01-0.03 m/s against SUMO's own IDM on hz1, hz3 and gd; NOTES.md). Other
+        models cannot be queried: a heterogeneous population's parameters are not in the
+        observation, and Krauss is stochastic."""
+        if self.model != "IDM" or self.hetero:
+            return None
+        p = self.params
+        return IdmObsPolicy(len(demos.meta["lane_ids"]), float(demos.meta.get("v_max", 11.11)),
+                            float(task.step_length),
+                            IdmParams(accel=p["accel"], decel=p["decel"], tau=p["tau"],
+                                      min_gap=p["minGap"], delta=p["delta"],
+                                      emergency_decel=float(task.dynamics.decel)))
 
     def rerun_policy(self, task: Task, scenario: Scenario, expert_policy: Any) -> SumoModel:
         """SUMO's model drives every vehicle with the expert's vTypes."""

@@ -23,9 +23,9 @@ policy that uses one still acts on the observation alone):
 
 from __future__ import annotations
 
-import numpy as np
-
 from typing import Any
+
+import numpy as np
 
 from benchmark.env.core import FAR, N_FEATURES, feature_index
 

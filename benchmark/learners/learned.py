@@ -18,6 +18,7 @@ import numpy as np
 import torch
 
 from benchmark.learners.action import WindowActionEnv, action_space
+from benchmark.learners.features import EncodedPolicy, encode
 from benchmark.learners.nets import BetaPolicy, adam
 
 
@@ -108,6 +109,41 @@ def fit_bc(policy: BetaPolicy, obs: np.ndarray, actions: np.ndarray, *, epochs: 
         if progress is not None:
             progress((ep + 1) / max(epochs, 1))
     return history
+
+
+def clone(raw_obs: np.ndarray, speeds: np.ndarray, *, n_lanes: int, v_max: float,
+          params: Any, ctx: Any, log: bool = True) -> BetaPolicy:
+    """A fresh Beta policy fitted by :func:`fit_bc` on an encoding of raw observations: the
+    fit of BC and of each BC-DAgger round.
+
+    Args:
+        raw_obs: ``[N, n_lanes + N_FEATURES]`` observations.
+        speeds: ``[N]`` next-step speeds to imitate.
+        n_lanes: Width of the lane one-hot.
+        v_max: Top speed (m/s).
+        params: The plugin's parameters: ``features``, ``action``, ``hidden``, ``epochs``,
+            ``batch_size``, ``lr``.
+        ctx: The run's FitContext (seed, dynamics, log, progress).
+        log: Log and report progress per epoch (False for DAgger's refits).
+    """
+    obs = encode(raw_obs, n_lanes, params.features)
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(ctx.seed)
+        net = new_speed_policy(obs.shape[1], v_max, action=params.action,
+                               dynamics=ctx.task.dynamics, step_length=ctx.task.step_length,
+                               hidden=tuple(params.hidden))
+    fit_bc(net, obs, policy_actions(net, obs, speeds), epochs=params.epochs,
+           batch_size=params.batch_size, lr=params.lr, rng=np.random.default_rng(ctx.seed),
+           log=ctx.log if log else None, progress=ctx.progress if log else None)
+    return net
+
+
+def acting_policy(net: BetaPolicy, *, n_lanes: int, params: Any,
+                  seed: int) -> BetaSpeedPolicy | EncodedPolicy:
+    """The speed policy of a :func:`clone` d network: by ``params.eval_mode``, on the encoding
+    ``params.features`` of the observation."""
+    pol = BetaSpeedPolicy(net, mode=params.eval_mode, seed=seed)
+    return pol if params.features == "all" else EncodedPolicy(pol, n_lanes, params.features)
 
 
 def new_speed_policy(obs_dim: int, v_max: float, *, action: str, dynamics: Any,

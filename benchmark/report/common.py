@@ -222,13 +222,26 @@ def is_reference(methods_meta: Meta, method: str) -> bool:
     return bool(methods_meta.get(method, {}).get("reference", False))
 
 
-def method_sort_key(methods_meta: Meta, method: str) -> tuple[bool, float, str, str]:
-    """Ranked methods first, reference rows (Expert, ...) last; then the optional integer
-    ``order`` key of the method metadata; then the name (case-insensitive, then exact)."""
+def is_tuned(methods_meta: Meta, method: str) -> bool:
+    """Whether a method is a tuned variant (``Method.tuned``): its own group, never ranked
+    among the paper's methods."""
+    return bool(methods_meta.get(method, {}).get("tuned", False))
+
+
+def is_ranked(methods_meta: Meta, method: str) -> bool:
+    """Whether a method competes for "best": a paper method, not a reference or tuned row."""
+    return not is_reference(methods_meta, method) and not is_tuned(methods_meta, method)
+
+
+def method_sort_key(methods_meta: Meta, method: str) -> tuple[bool, bool, float, str, str]:
+    """The paper's methods first, then tuned variants, then reference rows (Expert, ...);
+    then the optional integer ``order`` key of the method metadata; then the name
+    (case-insensitive, then exact)."""
     meta = methods_meta.get(method, {})
     order = meta.get("order")
     return (
         is_reference(methods_meta, method),
+        is_tuned(methods_meta, method),
         float(order) if isinstance(order, (int, float)) else math.inf,
         method.casefold(),
         method,

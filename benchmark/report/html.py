@@ -40,6 +40,7 @@ from benchmark.report.common import (
     data_value,
     format_value,
     is_reference,
+    is_tuned,
     order_methods,
     protocol_title,
     slugify,
@@ -213,6 +214,7 @@ class TaskRow:
     method_href: str
     reference: bool
     below_vmax: bool
+    tuned: bool
     cells: tuple[HtmlCell, ...]
     status: str
     n_finished: int
@@ -291,6 +293,7 @@ class MethodCard:
     name: str
     slug: str
     reference: bool
+    tuned: bool
     description: str
     params: tuple[tuple[str, str], ...]
     cite: str
@@ -498,6 +501,7 @@ def _build_task_view(
             method_href=f"../index.html#{method_slugs[m]}",
             reference=is_reference(methods_meta, m),
             below_vmax=m in below_vmax,
+            tuned=is_tuned(methods_meta, m),
             cells=tuple(_html_cell(stats.get((task_id, m, x)), x, m in best[x]) for x in metrics),
             status=status,
             n_finished=len(fin),
@@ -561,6 +565,7 @@ def _build_card(name: str, slug: str, meta: Mapping[str, Any]) -> MethodCard:
         name=name,
         slug=slug,
         reference=bool(meta.get("reference", False)),
+        tuned=bool(meta.get("tuned", False)),
         description=str(meta.get("description", "") or ""),
         params=tuple((str(k), _param_text(params[k])) for k in sorted(params, key=str)),
         cite=str(meta.get("cite", "") or ""),

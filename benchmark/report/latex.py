@@ -27,6 +27,7 @@ from benchmark.report.common import (
     format_std,
     format_value,
     is_reference,
+    is_tuned,
     latex_escape,
     order_methods,
     task_available,
@@ -124,6 +125,8 @@ class TexRow:
     reference: bool
     first_reference: bool
     cells: tuple[TexCell, ...]
+    tuned: bool = False
+    first_tuned: bool = False
 
 
 @dataclass(frozen=True)
@@ -153,6 +156,7 @@ class TexTable:
     metric_notes: tuple[str, ...]
     rows: tuple[TexRow, ...]
     references: tuple[str, ...]
+    tuned: tuple[str, ...]
     n_min: int
     n_max: int
     unavailable_notes: tuple[str, ...]
@@ -211,7 +215,7 @@ def _build_tex_table(
     }
     rows: list[TexRow] = []
     ns: list[int] = []
-    seen_reference = False
+    seen_reference = seen_tuned = False
     for m in methods:
         cells: list[TexCell] = []
         for t in tasks:
@@ -227,8 +231,11 @@ def _build_tex_table(
                     m in best[(t, metric)],
                 ))
         ref = is_reference(methods_meta, m)
-        rows.append(TexRow(m, ref, ref and not seen_reference and bool(rows), tuple(cells)))
+        tuned = is_tuned(methods_meta, m)
+        rows.append(TexRow(m, ref, ref and not seen_reference and bool(rows), tuple(cells),
+                           tuned, tuned and not seen_tuned and bool(rows)))
         seen_reference = seen_reference or ref
+        seen_tuned = seen_tuned or tuned
 
     metric_specs = [get_metric(x) for x in spec.metrics]
     notes = []
@@ -254,6 +261,7 @@ def _build_tex_table(
         metric_notes=tuple(notes),
         rows=tuple(rows),
         references=tuple(r.method for r in rows if r.reference),
+        tuned=tuple(r.method for r in rows if r.tuned),
         n_min=min(ns) if ns else 0,
         n_max=max(ns) if ns else 0,
         unavailable_notes=unavailable,

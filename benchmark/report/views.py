@@ -15,7 +15,7 @@ from benchmark.metric_registry import get_metric
 from benchmark.report.common import (
     Meta,
     Stat,
-    is_reference,
+    is_ranked,
     order_methods,
 )
 
@@ -45,14 +45,14 @@ def _best_methods(
     methods: Sequence[str],
     methods_meta: Meta,
 ) -> set[str]:
-    """Methods with the best mean (all of them on a tie), reference rows excluded."""
+    """Methods with the best mean (all of them on a tie), reference and tuned rows excluded."""
     spec = get_metric(metric)
     if spec.direction == "none":
         return set()
     vals = {
         m: stats[(task_id, m, metric)].mean
         for m in methods
-        if (task_id, m, metric) in stats and not is_reference(methods_meta, m)
+        if (task_id, m, metric) in stats and is_ranked(methods_meta, m)
         and not math.isnan(stats[(task_id, m, metric)].mean)
     }
     if not vals:
