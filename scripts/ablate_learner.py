@@ -35,7 +35,8 @@ from benchmark.experts import demonstrations_for, task_route_file  # noqa: E402
 from benchmark.plugins import discover, get_plugin  # noqa: E402
 from benchmark.tasks import load_tasks  # noqa: E402
 
-SHOWN = ("rmse_position", "rmse_speed", "collisions", "red_light_violations", "mean_travel_time")
+SHOWN = ("rmse_position", "rmse_speed", "collisions", "red_light_violations", "mean_travel_time",
+         "onestep_mae", "onestep_mae_signal")
 
 
 def _overrides(pairs: list[str]) -> dict[str, object]:
