@@ -29,11 +29,12 @@ against ``expert_stopped_fraction``) and the mean speed. On HZ-3 the expert's ve
 stopped in about a third of their transitions; a generator whose sampled speeds never hold
 exactly 0 shows a census near 0 from the first iterations on.
 
-Inputs: observations are standardised with statistics of the demonstrations (frozen), actions
-scaled to [0, 1]. With window actions (``benchmark/learners/action.py``, the default) the discriminator and
-``log pi`` see the action clipped to the window, ``[0, 1]``: actions beyond it drive the same
-speed as the boundary, so they must look the same (else the raw value alone would give the
-policy away).
+Inputs: observations are standardised with statistics of the demonstrations (frozen, for
+the generator's policy too: ``PSTRPOConfig.freeze_norm``), actions scaled to [0, 1]. The
+discriminator and ``log pi`` see the action as the environment applies it
+(``AdversarialTrainer._effective``): speed actions clipped to the speeds the dynamics allow,
+window actions to the window: actions beyond it drive the same speed as the boundary, so they
+must look the same (else the raw value alone would give the policy away).
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ from torch import nn
 from benchmark.api import FitContext, Method
 from benchmark.env.core import N_FEATURES, feature_index
 from benchmark.learners import npmlp
-from benchmark.learners.action import action_space
+from benchmark.learners.action import SpeedWindow, action_space, make_window
 from benchmark.learners.learned import (
     BetaSpeedPolicy,
     ExpertTransitions,
@@ -154,8 +155,11 @@ class AdversarialTrainer:
     """
 
     def __init__(self, algo: PSTRPO, disc: Discriminator, expert: ExpertTransitions,
-                 config: AdversarialConfig, seed: int) -> None:
+                 config: AdversarialConfig, seed: int, feasible: SpeedWindow | None = None) -> None:
         self.algo, self.disc, self.expert, self.cfg = algo, disc, expert, config
+        # Speed actions are seen as the speed the environment applies: clipped to what the
+        # dynamics allow from the current speed (the window of the task's dynamics).
+        self.feasible = feasible
         self.rng = np.random.default_rng(seed)
         self.std = Standardizer(expert.obs)
         self.low, self.high = algo.policy.low, algo.policy.high
@@ -184,9 +188,23 @@ class AdversarialTrainer:
 
     def _effective(self, act: np.ndarray, obs: np.ndarray) -> np.ndarray:
         """The action as the environment applies it: window actions clipped to [0, 1],
-        acceleration actions to what the speed range allows (``SpeedWindow.effective``)."""
+        acceleration actions to what the speed range allows (``SpeedWindow.effective``),
+        speed actions to the speeds the dynamics allow from the current one,
+        ``[v - decel dt, v + accel dt]`` within ``[0, v_max]`` (the environment's own clip).
+
+        Before the last rule (issue #20) a speed action reached the discriminator raw: a
+        sampled 11 m/s from a standing start, which drives as 2 m/s, told the policy apart
+        from the expert by its infeasibility alone. What the safety layer does under ceiling
+        control is not undone: the discriminator sees the command, so the policy is taught to
+        command what the expert drives, not to lean on the layer.
+        """
         act = np.asarray(act, dtype=np.float32)
-        return act if self.window is None else self.window.effective(obs, act)
+        if self.window is not None:
+            return self.window.effective(obs, act)
+        if self.feasible is None:
+            return act
+        lo, hi = self.feasible.bounds(obs)
+        return np.clip(act, lo, hi).astype(np.float32)
 
     # -- the loop --------------------------------------------------------------------------------
 
@@ -456,7 +474,9 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
     trainer = AdversarialTrainer(algo, disc, ExpertTransitions(demos, algo.policy),
                                  AdversarialConfig(p.disc_epochs, p.batch_size, p.lr,
                                                    tuple(p.hidden), p.gamma,
-                                                   p.disc_grad_penalty), seed=ctx.seed)
+                                                   p.disc_grad_penalty), seed=ctx.seed,
+                                 feasible=make_window(obs_dim, ctx.task.dynamics,
+                                                      ctx.task.step_length, v_max))
     env = policy_env(algo.policy, ctx.make_env())
     try:
         steps = ctx.budget if p.train_steps <= 0 else min(p.train_steps, ctx.budget)
