@@ -46,7 +46,8 @@ class BCDagger(Method):
         """DAgger rounds after the first fit (each drives one episode; fewer if the
         sim_steps budget ends first)."""
         epochs: int = 100
-        """Passes over the aggregate per fit."""
+        """Passes of the first fit over the demonstrations; each refit takes as many
+        gradient steps over the aggregate (fewer passes as it grows)."""
         batch_size: int = 64
         """Minibatch size (BC's)."""
         lr: float = 1e-3
@@ -77,8 +78,9 @@ class BCDagger(Method):
         self._seed = ctx.seed
         self.net, self.result = fit_dagger(
             ctx, query,
-            lambda obs, speeds: clone(obs, speeds, n_lanes=self._lanes, v_max=v_max,
-                                      params=self.params, ctx=ctx, log=False),
+            lambda obs, speeds, scale: clone(obs, speeds, n_lanes=self._lanes, v_max=v_max,
+                                             params=self.params, ctx=ctx, log=False,
+                                             epoch_scale=scale),
             lambda net: acting_policy(net, n_lanes=self._lanes, params=self.params,
                                       seed=self._seed),
             iterations=self.params.iterations)

@@ -57,7 +57,7 @@ class DaggerResult:
     rows: int
 
 
-def fit_dagger(ctx: Any, expert: Any, fit: Callable[[np.ndarray, np.ndarray], Any],
+def fit_dagger(ctx: Any, expert: Any, fit: Callable[[np.ndarray, np.ndarray, float], Any],
                policy_of: Callable[[Any], Any], *, iterations: int,
                max_rollout_steps: int = 0) -> tuple[Any, DaggerResult]:
     """Run DAgger and return the last fitted model and what the fit did.
@@ -65,7 +65,10 @@ def fit_dagger(ctx: Any, expert: Any, fit: Callable[[np.ndarray, np.ndarray], An
     Args:
         ctx: The run's :class:`~benchmark.api.FitContext` (demonstrations, budget, envs).
         expert: The queryable expert: ``act(obs, ids) -> speeds`` on raw observations.
-        fit: Fits a fresh model to raw ``(obs [N, D], next speeds [N])``; returns the model.
+        fit: Fits a fresh model to raw ``(obs [N, D], next speeds [N], scale)``, where
+            ``scale`` (<= 1) is the share of its epochs to run: every refit gets as many
+            gradient steps as the first (the aggregate grows by a round's worth of rows each
+            round; at a fixed epoch count a hz1 fit would cost 8x BC's by the fifth round).
         policy_of: The speed policy (``act(obs, ids)``) of a fitted model.
         iterations: Rollout-and-refit rounds after the first fit (fewer if the budget ends).
         max_rollout_steps: Cap on each rollout's steps (0: the profile's horizon).
@@ -76,7 +79,7 @@ def fit_dagger(ctx: Any, expert: Any, fit: Callable[[np.ndarray, np.ndarray], An
     obs0, speed0 = bc_rows(ctx.demos)
     data_obs: list[np.ndarray] = [np.asarray(obs0, dtype=np.float32)]
     data_act: list[np.ndarray] = [np.asarray(speed0, dtype=np.float32)]
-    model = fit(data_obs[0], data_act[0])
+    model = fit(data_obs[0], data_act[0], 1.0)
     queries = done = 0
     steps_cap = max_rollout_steps or ctx.horizon_steps
     for it in range(iterations):
@@ -91,7 +94,8 @@ def fit_dagger(ctx: Any, expert: Any, fit: Callable[[np.ndarray, np.ndarray], An
         queries += len(visited)
         data_obs.append(visited)
         data_act.append(labels)
-        model = fit(np.concatenate(data_obs), np.concatenate(data_act))
+        rows = sum(len(a) for a in data_act)
+        model = fit(np.concatenate(data_obs), np.concatenate(data_act), len(data_act[0]) / rows)
         done = it + 1
         ctx.log({"phase": "dagger", "iteration": done, "visited_rows": len(visited),
                  "expert_queries": queries, "rows": int(sum(len(a) for a in data_act)),

@@ -112,7 +112,7 @@ def fit_bc(policy: BetaPolicy, obs: np.ndarray, actions: np.ndarray, *, epochs: 
 
 
 def clone(raw_obs: np.ndarray, speeds: np.ndarray, *, n_lanes: int, v_max: float,
-          params: Any, ctx: Any, log: bool = True) -> BetaPolicy:
+          params: Any, ctx: Any, log: bool = True, epoch_scale: float = 1.0) -> BetaPolicy:
     """A fresh Beta policy fitted by :func:`fit_bc` on an encoding of raw observations: the
     fit of BC and of each BC-DAgger round.
 
@@ -125,6 +125,7 @@ def clone(raw_obs: np.ndarray, speeds: np.ndarray, *, n_lanes: int, v_max: float
             ``batch_size``, ``lr``.
         ctx: The run's FitContext (seed, dynamics, log, progress).
         log: Log and report progress per epoch (False for DAgger's refits).
+        epoch_scale: Run ``max(1, round(params.epochs * epoch_scale))`` epochs.
     """
     obs = encode(raw_obs, n_lanes, params.features)
     with torch.random.fork_rng(devices=[]):
@@ -132,7 +133,8 @@ def clone(raw_obs: np.ndarray, speeds: np.ndarray, *, n_lanes: int, v_max: float
         net = new_speed_policy(obs.shape[1], v_max, action=params.action,
                                dynamics=ctx.task.dynamics, step_length=ctx.task.step_length,
                                hidden=tuple(params.hidden))
-    fit_bc(net, obs, policy_actions(net, obs, speeds), epochs=params.epochs,
+    epochs = max(1, round(params.epochs * epoch_scale))
+    fit_bc(net, obs, policy_actions(net, obs, speeds), epochs=epochs,
            batch_size=params.batch_size, lr=params.lr, rng=np.random.default_rng(ctx.seed),
            log=ctx.log if log else None, progress=ctx.progress if log else None)
     return net

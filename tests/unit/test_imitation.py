@@ -158,7 +158,8 @@ def test_dagger_labels_the_states_its_policy_visits(toy_ctx: FitContext) -> None
     the training steps charged to the run's budget."""
     seen: list[tuple[np.ndarray, np.ndarray]] = []
 
-    def fit(obs: np.ndarray, speeds: np.ndarray) -> str:
+    def fit(obs: np.ndarray, speeds: np.ndarray, scale: float) -> str:
+        assert scale == pytest.approx(len(bc_rows(toy_ctx.demos)[0]) / len(obs))
         seen.append((obs, speeds))
         return f"model{len(seen)}"
 
