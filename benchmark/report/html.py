@@ -258,6 +258,28 @@ class TaskView:
     figures: tuple[FigureView, ...]
     figure_notes: tuple[str, ...]
     vmax_legend: str
+    onestep_metrics: tuple[MetricHeader, ...] = ()
+    onestep_rows: tuple[tuple[str, tuple[HtmlCell, ...]], ...] = ()
+
+
+#: The one-step diagnostic's columns on a task page: overall, then by state class
+#: (``benchmark.oracles.state_classes``).
+ONESTEP_METRICS: tuple[str, ...] = (
+    "onestep_mae", "onestep_p99", *(f"onestep_mae_{c}" for c in
+                                    ("free", "following", "signal", "queued", "junction")))
+
+
+def _onestep_table(task_id: str, methods: Sequence[str],
+                   stats: Mapping[tuple[str, str, str], Stat],
+                   ) -> tuple[tuple[MetricHeader, ...], tuple[tuple[str, tuple[HtmlCell, ...]], ...]]:
+    """The one-step error by state class of every method that has one (speed policies):
+    where a learner's failure shows before any closed-loop RMSE does (issue #20)."""
+    rows = tuple(
+        (m, tuple(_html_cell(stats.get((task_id, m, x)), x, False) for x in ONESTEP_METRICS))
+        for m in methods if any((task_id, m, x) in stats for x in ONESTEP_METRICS))
+    if not rows:
+        return (), ()
+    return tuple(_metric_header(x) for x in ONESTEP_METRICS), rows
 
 
 @dataclass(frozen=True)
@@ -513,6 +535,7 @@ def _build_task_view(
             runs=_run_links(mr, prefix),
             commands=commands,
         ))
+    onestep_metrics, onestep_rows = _onestep_table(task_id, methods, stats)
     protocol = str(meta.get("protocol", ""))
     not_applicable = tuple(_not_applicable(methods_meta, protocol, methods)) if protocol else ()
     table = meta.get("paper_table")
@@ -548,6 +571,8 @@ def _build_task_view(
                       for f in figures.figures),
         figure_notes=tuple(figures.notes),
         vmax_legend=_vmax_legend(vmax_metric) if below_vmax else "",
+        onestep_metrics=onestep_metrics,
+        onestep_rows=onestep_rows,
     )
 
 

@@ -1223,3 +1223,30 @@ def test_aggregate_keeps_row_labels_of_one_run_apart() -> None:
     assert got == {"PS-AIRL": -0.1, "PS-AIRL (D)": -0.3}
     with pytest.raises(ValueError, match="duplicate"):
         aggregate(pd.concat([rows, rows.iloc[:1]]))
+
+
+def test_tuned_methods_are_a_group_of_their_own_and_never_best(tmp_path: Path) -> None:
+    """A tuned method (``Method.tuned``) sits below the paper's methods, above the reference
+    rows, and is not bold even where its value is the best; the task page badges it."""
+    agg = agg_frame([
+        ("hz1-trajectory", "BC", "rmse_position", 2, 12.0, 1.0, 11.0, 13.0),
+        ("hz1-trajectory", "BC-DAgger", "rmse_position", 2, 5.0, 1.0, 4.0, 6.0),
+        ("hz1-trajectory", "Expert", "rmse_position", 2, 0.0, 0.0, 0.0, 0.0),
+        ("hz1-trajectory", "BC", "onestep_mae_signal", 2, 0.3, 0.0, 0.3, 0.3),
+        ("hz1-trajectory", "BC-DAgger", "onestep_mae", 2, 0.04, 0.0, 0.04, 0.04),
+    ])
+    meta = {"BC": {"reference": False}, "BC-DAgger": {"reference": False, "tuned": True},
+            "Expert": {"reference": True}}
+    runs = pd.DataFrame(columns=["run_id", "task_id", "method", "rep", "status"])
+    files = render(tmp_path, agg=agg, runs=runs, methods_meta=meta)
+    t1 = files["table1_trajectory.tex"].decode()
+    body = t1.split(r"\midrule", 1)[1]
+    assert body.index("BC &") < body.index("BC-DAgger &") < body.index("Expert &")
+    assert r"BC & \textbf{12.0 " in t1 and r"BC-DAgger & 5.0 " in t1
+    assert "tuned variants below the first rule (BC-DAgger" in t1
+    page = files["tasks/hz1-trajectory.html"].decode()
+    assert '<span class="badge" title="A tuned variant' in page
+    # The one-step diagnostic by state class has its own table, with every method that has one.
+    one_step = page.split('id="one-step"', 1)[1].split("</table>", 1)[0]
+    assert "BC-DAgger" in one_step and ">BC<" in one_step and "Expert" not in one_step
+    assert "0.300" in one_step and "0.040" in one_step
