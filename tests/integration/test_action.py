@@ -130,6 +130,7 @@ def test_learners_with_window_actions_fit_drive_and_repeat(method: str, action: 
 
     from benchmark.api import FitContext
     from benchmark.experts import demonstrations_for, task_route_file
+    from benchmark.learners.action import make_window
     from benchmark.tasks import load_tasks
     from methods.bc import BC
     from methods.ma_gail import MAGAIL
@@ -151,7 +152,11 @@ def test_learners_with_window_actions_fit_drive_and_repeat(method: str, action: 
         assert saved["speed_window"]["accel"] == task.dynamics.accel
         pol = m.policy()
         speeds = pol.act(demos.obs, [""] * len(demos.obs))
-        lo, hi = pol.policy.speed_window.bounds(demos.obs)
+        # The window of the task's dynamics on the raw observation (BC reads an encoding of
+        # it, whose speed column sits elsewhere: the bounds must not depend on that).
+        lo, hi = make_window(demos.obs.shape[1], task.dynamics, task.step_length,
+                             float(demos.meta["v_max"]),
+                             clip_speed=action == "window").bounds(demos.obs)
         assert np.all(speeds >= np.maximum(lo, 0.0) - 1e-6)
         assert np.all(speeds <= np.minimum(hi, float(demos.meta["v_max"])) + 1e-6)
         return speeds
