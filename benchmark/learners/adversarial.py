@@ -53,6 +53,13 @@ from benchmark.api import FitContext, Method
 from benchmark.env.core import N_FEATURES, feature_index
 from benchmark.learners import npmlp
 from benchmark.learners.action import SpeedWindow, action_space, make_window
+from benchmark.learners.features import (
+    EncodedEnv,
+    EncodedPolicy,
+    check_features,
+    encode,
+    input_width,
+)
 from benchmark.learners.learned import (
     BetaSpeedPolicy,
     ExpertTransitions,
@@ -160,6 +167,9 @@ class AdversarialTrainer:
         # Speed actions are seen as the speed the environment applies: clipped to what the
         # dynamics allow from the current speed (the window of the task's dynamics).
         self.feasible = feasible
+        #: Raw observation -> the learner's input (benchmark.learners.features); identity
+        #: for the paper's input. Applied to the states a protocol asks the reward about.
+        self.encode_obs: Callable[[np.ndarray], np.ndarray] = lambda o: o
         self.rng = np.random.default_rng(seed)
         self.std = Standardizer(expert.obs)
         self.low, self.high = algo.policy.low, algo.policy.high
@@ -354,8 +364,10 @@ class AdversarialTrainer:
     @torch.no_grad()
     def state_reward(self, obs: np.ndarray, act: np.ndarray | None = None) -> np.ndarray:
         """The learned reward of states: AIRL's ``r_theta(s)``; for GAIL the surrogate
-        ``logit D(s, a)`` at ``a`` (default: the policy's mean action)."""
-        z = self.std(torch.tensor(np.asarray(obs, dtype=np.float32)))  # a copy: demos are read-only
+        ``logit D(s, a)`` at ``a`` (default: the policy's mean action). ``obs`` are raw
+        observations (encoded here if the learner reads an encoding)."""
+        obs = np.asarray(self.encode_obs(np.asarray(obs, dtype=np.float32)), dtype=np.float32)
+        z = self.std(torch.tensor(obs))  # a copy: demos are read-only
         if isinstance(self.disc, AIRLDiscriminator):
             return self.disc.reward(z).numpy()
         if act is None:
@@ -429,6 +441,11 @@ class AdversarialParams:
     """Entropy bonus in the generator's TRPO surrogate (0: the paper's plain TRPO)."""
     max_concentration: float = 0.0
     """Cap on the generator Beta's alpha + beta (benchmark/learners/nets.py, BetaActor); 0: no cap."""
+    features: str = "all"
+    """Input of the generator and the discriminator (benchmark/learners/features.py): "all"
+    (the observation, one-hot included: the paper's), "physical" or "kinematic". With an
+    encoding the training simulation's observations are encoded (EncodedEnv), and so are the
+    demonstrations and the states a learned reward is asked about."""
     disc_grad_penalty: float = 0.0
     """Weight of an R1 gradient penalty on the discriminator's expert inputs (0: the paper's
     plain discriminator). Trains the discriminator in torch (~2x slower); NOTES.md has its
@@ -446,7 +463,13 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
     if p.exit_value not in ("bootstrap", "zero"):
         raise ValueError(f"exit_value must be 'bootstrap' or 'zero', got {p.exit_value!r}")
     demos = ctx.demos
-    obs_dim = demos.obs.shape[1]
+    check_features(p.features)
+    n_lanes = len(demos.meta["lane_ids"])
+
+    def enc(o: np.ndarray) -> np.ndarray:
+        return encode(o, n_lanes, p.features)
+
+    obs_dim = input_width(p.features, n_lanes)
     v_max = float(demos.meta.get("v_max", 11.11))
     cfg = PSTRPOConfig(gamma=p.gamma, gae_lambda=p.gae_lambda, max_kl=p.max_kl,
                        update_period=p.update_period, critic_lr=p.lr,
@@ -459,6 +482,7 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
     algo = PSTRPO(obs_dim, low, high, cfg)
     algo.policy.speed_window = window
     bc_obs, bc_speed = bc_rows(demos)
+    bc_obs = enc(bc_obs)
     if p.bc_epochs > 0:
         fit_bc(algo.policy, bc_obs, policy_actions(algo.policy, bc_obs, bc_speed),
                epochs=p.bc_epochs, batch_size=p.batch_size, lr=p.lr,
@@ -471,13 +495,16 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
             disc: Discriminator = AIRLDiscriminator(obs_dim, tuple(p.hidden), p.gamma)
         else:
             disc = GAILDiscriminator(obs_dim, tuple(p.hidden))
-    trainer = AdversarialTrainer(algo, disc, ExpertTransitions(demos, algo.policy),
+    trainer = AdversarialTrainer(algo, disc, ExpertTransitions(demos, algo.policy, enc),
                                  AdversarialConfig(p.disc_epochs, p.batch_size, p.lr,
                                                    tuple(p.hidden), p.gamma,
                                                    p.disc_grad_penalty), seed=ctx.seed,
                                  feasible=make_window(obs_dim, ctx.task.dynamics,
                                                       ctx.task.step_length, v_max))
-    env = policy_env(algo.policy, ctx.make_env())
+    trainer.encode_obs = enc
+    raw_env = ctx.make_env()
+    env = policy_env(algo.policy,
+                     raw_env if p.features == "all" else EncodedEnv(raw_env, n_lanes, p.features))
     try:
         steps = ctx.budget if p.train_steps <= 0 else min(p.train_steps, ctx.budget)
         trainer.learn(env, steps, log=ctx.log, progress=ctx.progress,
@@ -519,16 +546,21 @@ class AdversarialMethod(Method):
         """Behavioural-cloning warm start, then the adversarial loop on the run's budget."""
         self.trainer = fit_adversarial(self, ctx, self.discriminator)
         self._seed = ctx.seed
+        self._lanes = len(ctx.demos.meta["lane_ids"])
 
     def save(self, folder: Path) -> None:
         """Generator, discriminator and input standardisation (``model.pt``, ``reward.pt``)."""
         save_adversarial(self.trainer, folder)
 
-    def policy(self) -> BetaSpeedPolicy:
-        """The generator, acting by ``eval_mode``."""
-        return BetaSpeedPolicy(self.trainer.algo.policy, mode=self.params.eval_mode,
-                               seed=self._seed)
+    def policy(self) -> BetaSpeedPolicy | EncodedPolicy:
+        """The generator, acting by ``eval_mode`` (on its encoding of the observation)."""
+        pol = BetaSpeedPolicy(self.trainer.algo.policy, mode=self.params.eval_mode,
+                              seed=self._seed)
+        if self.params.features == "all":
+            return pol
+        return EncodedPolicy(pol, self._lanes, self.params.features)
 
-    def warm_start(self) -> BetaPolicy:
-        """The generator: dynamics-transfer retraining starts from it."""
-        return self.trainer.algo.policy
+    def warm_start(self) -> BetaPolicy | None:
+        """The generator: dynamics-transfer retraining starts from it (not when it reads an
+        encoding: the retraining drives the observation itself)."""
+        return self.trainer.algo.policy if self.params.features == "all" else None

@@ -23,6 +23,7 @@ policy that uses one still acts on the observation alone):
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -96,3 +97,40 @@ class EncodedPolicy:
     def act(self, obs: np.ndarray, ids: list[str]) -> np.ndarray:
         """The inner policy's speeds on the encoded ``obs``."""
         return self.inner.act(encode(obs, self.n_lanes, self.features), ids)
+
+
+class EncodedEnv:
+    """An agent-batch environment whose observations are an encoding of the wrapped one's
+    (:func:`encode`): what a learner that trains in the simulation on an encoded input
+    drives (the adversarial generators). Every other attribute is the wrapped env's.
+
+    Args:
+        env: The environment (``reset``, ``step`` returning a ``StepBatch``).
+        n_lanes: Width of the task's lane one-hot.
+        features: The encoding's name.
+    """
+
+    def __init__(self, env: Any, n_lanes: int, features: str) -> None:
+        check_features(features)
+        object.__setattr__(self, "env", env)
+        object.__setattr__(self, "n_lanes", int(n_lanes))
+        object.__setattr__(self, "features", features)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.env, name)
+
+    def __setattr__(self, name: str, value: Any) -> None:  # e.g. reward_fn: the sim reads it
+        setattr(self.env, name, value)
+
+    def _enc(self, obs: np.ndarray) -> np.ndarray:
+        return encode(obs, self.n_lanes, self.features)
+
+    def reset(self, seed: int | None = None) -> tuple[list[str], np.ndarray]:
+        """Reset the wrapped env; the present agents' encoded observations."""
+        ids, obs = self.env.reset(seed=seed)
+        return ids, self._enc(obs)
+
+    def step(self, actions: np.ndarray) -> Any:
+        """Step the wrapped env; its step batch with both observation arrays encoded."""
+        sb = self.env.step(actions)
+        return dataclasses.replace(sb, obs=self._enc(sb.obs), next_obs=self._enc(sb.next_obs))

@@ -186,18 +186,22 @@ class ExpertTransitions:
     """The demonstrations as (s, a, s', exit) transitions, sampled in minibatches.
 
     Rows truncated by the horizon are left out: their next state is unknown. ``policy``, if
-    given, converts the demonstrated speeds into its action units (:func:`policy_actions`).
+    given, converts the demonstrated speeds into its action units (:func:`policy_actions`);
+    ``encode_obs``, if given, maps raw observations to the learner's input encoding
+    (``benchmark.learners.features``).
     """
 
-    def __init__(self, demos: Any, policy: BetaPolicy | None = None) -> None:
+    def __init__(self, demos: Any, policy: BetaPolicy | None = None,
+                 encode_obs: Any = None) -> None:
         tr = demos.transitions()
         keep = ~tr["truncated"]
-        self.obs = np.ascontiguousarray(tr["obs"][keep], dtype=np.float32)
+        enc = encode_obs if encode_obs is not None else (lambda o: o)
+        self.obs = np.ascontiguousarray(enc(tr["obs"][keep]), dtype=np.float32)
         act = tr["action"][keep]
         if policy is not None:
             act = policy_actions(policy, self.obs, act)
         self.act = np.ascontiguousarray(act, dtype=np.float32)
-        self.next_obs = np.ascontiguousarray(tr["next_obs"][keep], dtype=np.float32)
+        self.next_obs = np.ascontiguousarray(enc(tr["next_obs"][keep]), dtype=np.float32)
         self.terminal = np.ascontiguousarray(tr["terminal"][keep], dtype=bool)
 
     def __len__(self) -> int:
