@@ -28,7 +28,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from benchmark.api import FitContext
-from benchmark.env.core import feature_index  # noqa: E402
+from benchmark.env.core import N_FEATURES, feature_index  # noqa: E402
 from benchmark.env.make import build  # noqa: E402
 from benchmark.evaluate import evaluate_trajectory
 from benchmark.experts import demonstrations_for, task_route_file  # noqa: E402
@@ -54,7 +54,9 @@ def _overrides(pairs: list[str]) -> dict[str, object]:
 
 def _airl_report(trainer, demos) -> None:
     """r(s) by speed band on the expert's states, and the logit of alternative actions."""
-    nl = len(demos.meta["lane_ids"])
+    # The trainer's states may be an encoding (features=...): the physical features are the
+    # last N_FEATURES columns either way.
+    nl = trainer.expert.obs.shape[1] - N_FEATURES
     vi, si, di = (feature_index(n, nl) for n in ("speed", "signal", "signal_distance"))
     ex = trainer.expert
     idx = np.random.default_rng(0).choice(len(ex), min(2000, len(ex)), replace=False)
