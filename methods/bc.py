@@ -24,8 +24,8 @@ from pathlib import Path
 import torch
 
 from benchmark.api import FitContext, Method
-from benchmark.learners.features import EncodedPolicy, check_features
-from benchmark.learners.learned import BetaSpeedPolicy, acting_policy, bc_rows, clone
+from benchmark.learners.features import check_features
+from benchmark.learners.learned import BetaSpeedPolicy, bc_rows, clone
 from benchmark.learners.nets import BetaPolicy
 
 MICHIE_1990 = """@inproceedings{michie1990cognitive,
@@ -86,10 +86,9 @@ class BC(Method):
                     "features": self.params.features, "n_lanes": self._lanes},
                    Path(folder) / "model.pt")
 
-    def policy(self) -> BetaSpeedPolicy | EncodedPolicy:
-        return acting_policy(self.net, n_lanes=self._lanes, params=self.params, seed=self._seed)
+    def policy(self) -> BetaSpeedPolicy:
+        return BetaSpeedPolicy(self.net, mode=self.params.eval_mode, seed=self._seed)
 
-    def warm_start(self) -> BetaPolicy | None:
-        """The fitted actor: dynamics-transfer retraining starts from it (not when it reads an
-        encoding of the observation: the retraining drives it on the observation itself)."""
-        return self.net if self.params.features == "all" else None
+    def warm_start(self) -> BetaPolicy:
+        """The fitted actor (with its input encoding): retraining starts from it."""
+        return self.net

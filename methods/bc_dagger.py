@@ -24,8 +24,8 @@ import torch
 from benchmark.api import FitContext, Method, PluginError
 from benchmark.experts import expert_for
 from benchmark.learners.dagger import ROSS_2011, DaggerResult, fit_dagger
-from benchmark.learners.features import EncodedPolicy, check_features
-from benchmark.learners.learned import BetaSpeedPolicy, acting_policy, clone
+from benchmark.learners.features import check_features
+from benchmark.learners.learned import BetaSpeedPolicy, clone
 
 
 class BCDagger(Method):
@@ -81,8 +81,7 @@ class BCDagger(Method):
             lambda obs, speeds, scale: clone(obs, speeds, n_lanes=self._lanes, v_max=v_max,
                                              params=self.params, ctx=ctx, log=False,
                                              epoch_scale=scale),
-            lambda net: acting_policy(net, n_lanes=self._lanes, params=self.params,
-                                      seed=self._seed),
+            lambda net: BetaSpeedPolicy(net, mode=self.params.eval_mode, seed=self._seed),
             iterations=self.params.iterations)
         ctx.log({"phase": "dagger", "done": True, **asdict(self.result)})
 
@@ -95,5 +94,5 @@ class BCDagger(Method):
         result: DaggerResult = self.result
         (Path(folder) / "dagger.json").write_text(json.dumps(asdict(result), indent=2) + "\n")
 
-    def policy(self) -> BetaSpeedPolicy | EncodedPolicy:
-        return acting_policy(self.net, n_lanes=self._lanes, params=self.params, seed=self._seed)
+    def policy(self) -> BetaSpeedPolicy:
+        return BetaSpeedPolicy(self.net, mode=self.params.eval_mode, seed=self._seed)

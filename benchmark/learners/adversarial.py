@@ -55,7 +55,6 @@ from benchmark.learners import npmlp
 from benchmark.learners.action import SpeedWindow, action_space, make_window
 from benchmark.learners.features import (
     EncodedEnv,
-    EncodedPolicy,
     check_features,
     encode,
     input_width,
@@ -417,11 +416,13 @@ class AdversarialParams:
     """Discount factor."""
     gae_lambda: float = 0.95
     """GAE lambda."""
-    max_kl: float = 0.01
-    """TRPO trust-region size."""
-    bc_epochs: int = 5
+    max_kl: float = 0.001
+    """TRPO trust-region size (the paper gives none). 0.001: at 0.01 the adversarial phase
+    takes the generator far from its warm start within the ci budget (PS-AIRL on hz3 52 m
+    against 3.8 m; NOTES.md, issue #20)."""
+    bc_epochs: int = 100
     """Behavioural-cloning warm start of the generator (our choice: the paper is silent; 0
-    switches it off)."""
+    switches it off). 100 epochs, as BC's own fit: 5 left a generator that raced."""
     train_steps: int = 0
     """Simulation steps of adversarial training; 0 spends the profile's whole sim_steps budget."""
     exit_value: str = "bootstrap"
@@ -430,22 +431,22 @@ class AdversarialParams:
     default because the surrogate reward is learned: with "zero" a discriminator that wins
     makes the per-step reward negative, so leaving the network early pays (the termination
     bias of Kostrikov et al. 2019; see benchmark/learners/ps_trpo.py and NOTES.md)."""
-    action: str = "speed"
-    """Action parameterisation (benchmark/learners/action.py): "speed" (the next-step speed
-    itself, the paper's wording, clipped by the environment; default), "window" (a point of the
-    speeds the dynamics allow from the current one) or "accel" (an acceleration; a stopped
-    vehicle can hold exactly 0)."""
+    action: str = "accel"
+    """Action parameterisation (benchmark/learners/action.py): "accel" (default: an
+    acceleration; a stopped vehicle can hold exactly 0), "speed" (the next-step speed itself,
+    the paper's wording, clipped by the environment) or "window" (a point of the speeds the
+    dynamics allow from the current one)."""
     eval_mode: str = "mode"
     """How the policy acts in evaluation: "mode" (most likely action), "mean" or "sample"."""
     ent_coef: float = 0.0
     """Entropy bonus in the generator's TRPO surrogate (0: the paper's plain TRPO)."""
     max_concentration: float = 0.0
     """Cap on the generator Beta's alpha + beta (benchmark/learners/nets.py, BetaActor); 0: no cap."""
-    features: str = "all"
-    """Input of the generator and the discriminator (benchmark/learners/features.py): "all"
-    (the observation, one-hot included: the paper's), "physical" or "kinematic". With an
-    encoding the training simulation's observations are encoded (EncodedEnv), and so are the
-    demonstrations and the states a learned reward is asked about."""
+    features: str = "kinematic"
+    """Input of the generator and the discriminator (benchmark/learners/features.py):
+    "kinematic" (default, as BC's), "physical" or "all" (the observation, one-hot included).
+    With an encoding the training simulation's observations are encoded (EncodedEnv), and
+    so are the demonstrations and the states a learned reward is asked about."""
     disc_grad_penalty: float = 0.0
     """Weight of an R1 gradient penalty on the discriminator's expert inputs (0: the paper's
     plain discriminator). Trains the discriminator in torch (~2x slower); NOTES.md has its
@@ -481,6 +482,7 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
                                      ctx.task.step_length, v_max)
     algo = PSTRPO(obs_dim, low, high, cfg)
     algo.policy.speed_window = window
+    algo.policy.encoding = None if p.features == "all" else (n_lanes, p.features)
     bc_obs, bc_speed = bc_rows(demos)
     bc_obs = enc(bc_obs)
     if p.bc_epochs > 0:
@@ -520,6 +522,7 @@ def save_adversarial(trainer: AdversarialTrainer, folder: Any) -> None:
     window = trainer.algo.policy.speed_window
     torch.save({"policy": trainer.algo.policy.state_dict(),
                 "speed_window": None if window is None else window.to_dict(),
+                "encoding": trainer.algo.policy.encoding,
                 "discriminator": trainer.disc.state_dict(),
                 "std_mean": trainer.std.mean, "std_std": trainer.std.std},
                folder / "model.pt")
@@ -546,21 +549,17 @@ class AdversarialMethod(Method):
         """Behavioural-cloning warm start, then the adversarial loop on the run's budget."""
         self.trainer = fit_adversarial(self, ctx, self.discriminator)
         self._seed = ctx.seed
-        self._lanes = len(ctx.demos.meta["lane_ids"])
 
     def save(self, folder: Path) -> None:
         """Generator, discriminator and input standardisation (``model.pt``, ``reward.pt``)."""
         save_adversarial(self.trainer, folder)
 
-    def policy(self) -> BetaSpeedPolicy | EncodedPolicy:
-        """The generator, acting by ``eval_mode`` (on its encoding of the observation)."""
-        pol = BetaSpeedPolicy(self.trainer.algo.policy, mode=self.params.eval_mode,
-                              seed=self._seed)
-        if self.params.features == "all":
-            return pol
-        return EncodedPolicy(pol, self._lanes, self.params.features)
+    def policy(self) -> BetaSpeedPolicy:
+        """The generator, acting by ``eval_mode`` (on its input encoding, if any)."""
+        return BetaSpeedPolicy(self.trainer.algo.policy, mode=self.params.eval_mode,
+                               seed=self._seed)
 
-    def warm_start(self) -> BetaPolicy | None:
-        """The generator: dynamics-transfer retraining starts from it (not when it reads an
-        encoding: the retraining drives the observation itself)."""
-        return self.trainer.algo.policy if self.params.features == "all" else None
+    def warm_start(self) -> BetaPolicy:
+        """The generator (with its input encoding): dynamics-transfer retraining starts
+        from it."""
+        return self.trainer.algo.policy

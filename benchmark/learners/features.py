@@ -81,24 +81,6 @@ def encode(obs: np.ndarray, n_lanes: int, name: str) -> np.ndarray:
     return np.concatenate([extra.astype(np.float32), phys], axis=1)
 
 
-class EncodedPolicy:
-    """A speed policy that acts on an encoding of the observation (:func:`encode`).
-
-    Args:
-        inner: The policy over the encoded rows (anything with ``act(obs, ids)``).
-        n_lanes: Width of the task's lane one-hot.
-        features: The encoding's name.
-    """
-
-    def __init__(self, inner: Any, n_lanes: int, features: str) -> None:
-        check_features(features)
-        self.inner, self.n_lanes, self.features = inner, int(n_lanes), features
-
-    def act(self, obs: np.ndarray, ids: list[str]) -> np.ndarray:
-        """The inner policy's speeds on the encoded ``obs``."""
-        return self.inner.act(encode(obs, self.n_lanes, self.features), ids)
-
-
 class EncodedEnv:
     """An agent-batch environment whose observations are an encoding of the wrapped one's
     (:func:`encode`): what a learner that trains in the simulation on an encoded input

@@ -18,13 +18,14 @@ import numpy as np
 import torch
 
 from benchmark.learners.action import WindowActionEnv, action_space
-from benchmark.learners.features import EncodedPolicy, encode
+from benchmark.learners.features import encode
 from benchmark.learners.nets import BetaPolicy, adam
 
 
 class BetaSpeedPolicy:
     """A :class:`~benchmark.api.SpeedPolicy` over a trained :class:`BetaPolicy`: one
-    batched forward per step for every vehicle."""
+    batched forward per step for every vehicle (on the policy's input encoding, if it has
+    one: ``BetaPolicy.encoding``)."""
 
     def __init__(self, policy: BetaPolicy, *, mode: str = "mode", seed: int = 0) -> None:
         if mode not in ("mode", "mean", "sample"):
@@ -39,6 +40,8 @@ class BetaSpeedPolicy:
         if len(obs) == 0:
             return np.zeros(0)
         p = self.policy
+        if p.encoding is not None:  # the policy reads an encoding of the observation
+            obs = encode(obs, *p.encoding)
         if self.mode == "mode":
             with torch.no_grad():
                 d = p.dist(torch.tensor(np.asarray(obs), dtype=torch.float32))
@@ -137,15 +140,8 @@ def clone(raw_obs: np.ndarray, speeds: np.ndarray, *, n_lanes: int, v_max: float
     fit_bc(net, obs, policy_actions(net, obs, speeds), epochs=epochs,
            batch_size=params.batch_size, lr=params.lr, rng=np.random.default_rng(ctx.seed),
            log=ctx.log if log else None, progress=ctx.progress if log else None)
+    net.encoding = None if params.features == "all" else (int(n_lanes), params.features)
     return net
-
-
-def acting_policy(net: BetaPolicy, *, n_lanes: int, params: Any,
-                  seed: int) -> BetaSpeedPolicy | EncodedPolicy:
-    """The speed policy of a :func:`clone` d network: by ``params.eval_mode``, on the encoding
-    ``params.features`` of the observation."""
-    pol = BetaSpeedPolicy(net, mode=params.eval_mode, seed=seed)
-    return pol if params.features == "all" else EncodedPolicy(pol, n_lanes, params.features)
 
 
 def new_speed_policy(obs_dim: int, v_max: float, *, action: str, dynamics: Any,

@@ -316,6 +316,11 @@ class BetaPolicy(nn.Module):
         #: means the action is the speed itself. Set by whoever builds the policy; not part
         #: of the state dict (it is configuration, stored beside the weights).
         self.speed_window: Any = None
+        #: The input encoding the policy reads (``benchmark.learners.features``), as
+        #: ``(n_lanes, name)``; None: the observation itself. Configuration, like
+        #: ``speed_window``: whoever drives the policy on raw observations encodes them first
+        #: (``BetaSpeedPolicy``, ``EncodedEnv``).
+        self.encoding: tuple[int, str] | None = None
 
     def dist(self, obs: torch.Tensor) -> Beta:
         """Unit-interval Beta for raw observations ``[N, obs_dim]``."""

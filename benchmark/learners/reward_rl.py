@@ -28,6 +28,7 @@ import torch
 from benchmark.env.core import N_FEATURES
 from benchmark.env.make import make_sim
 from benchmark.learners.action import SpeedWindow, action_space, make_window
+from benchmark.learners.features import EncodedEnv
 from benchmark.learners.learned import BetaSpeedPolicy, policy_env
 from benchmark.learners.nets import BetaPolicy
 from benchmark.learners.ps_trpo import PSTRPO, PSTRPOConfig
@@ -221,10 +222,13 @@ def expert_policy(obs_dim: int, v_max: float, action: str, dynamics: Any,
     return pol
 
 
-def trpo(sim: Any, dynamics: Any, step_length: float, seed: int, action: str) -> Any:
-    """PS-TRPO for ``sim`` whose policy's actions are ``action`` under ``dynamics``."""
-    low, high, window = action_space_for(action, sim.obs_dim, dynamics, step_length, sim.action_high)
-    algo = PSTRPO(sim.obs_dim, low, high, PSTRPOConfig(seed=seed % (2**31),
+def trpo(sim: Any, dynamics: Any, step_length: float, seed: int, action: str,
+         obs_dim: int | None = None) -> Any:
+    """PS-TRPO for ``sim`` whose policy's actions are ``action`` under ``dynamics``
+    (``obs_dim``: the policy's input width, if it reads an encoding of the observation)."""
+    width = sim.obs_dim if obs_dim is None else int(obs_dim)
+    low, high, window = action_space_for(action, width, dynamics, step_length, sim.action_high)
+    algo = PSTRPO(width, low, high, PSTRPOConfig(seed=seed % (2**31),
                                                        terminal_value=TERMINAL_VALUE))
     algo.policy.speed_window = window
     return algo
@@ -255,11 +259,17 @@ def train_reward_policy(scenario: Any, task: Any, horizon: float, dynamics: Any,
         sim.reward_fn = env_reward
     window = None if init_policy is None else init_policy.speed_window
     action = EXPERT_ACTION if init_policy is None else ("speed" if window is None else window.action)
-    algo = trpo(sim, dynamics, task.step_length, seed, action)
+    encoding = None if init_policy is None else init_policy.encoding
+    algo = trpo(sim, dynamics, task.step_length, seed, action,
+                None if init_policy is None else init_policy.obs_dim)
     if init_policy is not None:
         algo.policy.load_state_dict(init_policy.state_dict())
+        algo.policy.encoding = encoding
+    # A policy that reads an encoding trains on encoded observations (the reward function
+    # is the simulation's, on raw states).
+    env = sim if encoding is None else EncodedEnv(sim, *encoding)
     try:
-        algo.learn(policy_env(algo.policy, sim), steps,
+        algo.learn(policy_env(algo.policy, env), steps,
                    callback=(lambda info: log({"phase": "retrain", **info})) if log else None)
     finally:
         sim.close()

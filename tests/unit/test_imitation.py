@@ -5,6 +5,7 @@ what its discriminator sees, the queryable experts and BC-DAgger's aggregation.
 
 from __future__ import annotations
 
+from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
@@ -126,16 +127,17 @@ def test_the_generator_normaliser_is_frozen_only_when_asked(toy_ctx: FitContext,
 
 
 def test_adversarial_fit_keeps_the_demonstration_statistics(toy_ctx: FitContext) -> None:
-    """The generator's normaliser after training is the one fitted on the BC rows."""
-    method = SimpleNamespace(params=AdversarialParams(bc_epochs=1, update_period=10))
-    trainer = fit_adversarial(method, toy_ctx, "gail")
-    ref = PSTRPO(toy_ctx.demos.obs.shape[1], 0.0, 11.11, PSTRPOConfig())
-    ref.policy.norm.update(bc_rows(toy_ctx.demos)[0])
+    """The generator's normaliser after training is the one fitted on the (encoded) BC rows."""
+    params = AdversarialParams(bc_epochs=1, update_period=10, action="speed")
+    trainer = fit_adversarial(SimpleNamespace(params=params), toy_ctx, "gail")
+    rows = encode(bc_rows(toy_ctx.demos)[0], M, params.features)
+    ref = PSTRPO(rows.shape[1], 0.0, 11.11, PSTRPOConfig())
+    ref.policy.norm.update(rows)
     for a, b in zip(_norm_state(ref.policy), _norm_state(trainer.algo.policy), strict=True):
         assert np.array_equal(a, b)
     # The discriminator sees a speed action as the environment applies it: from 2 m/s with
     # accel 2 and decel 4 (dt 1 s), a command of 11 m/s drives 4 m/s and one of 0 m/s stays 0.
-    obs = _rows(2, speed=2.0)
+    obs = encode(_rows(2, speed=2.0), M, params.features)
     seen = trainer._effective(np.array([11.0, 0.0], dtype=np.float32), obs)
     assert np.allclose(seen, [4.0, 0.0])
 
@@ -179,3 +181,24 @@ def test_dagger_labels_the_states_its_policy_visits(toy_ctx: FitContext) -> None
     new_obs, new_lab = seen[2][0][demo_rows:], seen[2][1][demo_rows:]
     assert np.allclose(new_lab, expert.act(new_obs, []), atol=1e-5)
     assert 0 < toy_ctx.sim_steps_used <= toy_ctx.budget
+
+
+def test_an_encoded_policy_drives_raw_observations_and_keeps_its_encoding(
+        toy_ctx: FitContext, tmp_path: Path) -> None:
+    """BC with an encoding acts on the environment's raw observations (the encoding travels
+    with the network: BetaPolicy.encoding), and a retraining copy keeps it."""
+    from benchmark.learners.learned import BetaSpeedPolicy
+    from benchmark.learners.reward_rl import clone_policy
+    from methods.bc import BC
+
+    m = BC(BC.make_params({"features": "kinematic"}, profile="smoke"))
+    m.fit(toy_ctx)
+    net = m.warm_start()
+    assert net.encoding == (M, "kinematic") and net.obs_dim == input_width("kinematic", M)
+    raw = np.asarray(toy_ctx.demos.obs[:40])
+    direct = BetaSpeedPolicy(net).act(raw, [])
+    unencoded = BetaSpeedPolicy(clone_policy(net, toy_ctx.task.dynamics, toy_ctx.task))
+    assert np.array_equal(direct, unencoded.act(raw, []))
+    plain = BC(BC.make_params({"features": "all"}, profile="smoke"))
+    plain.fit(toy_ctx)
+    assert plain.warm_start().encoding is None
