@@ -62,6 +62,9 @@ class BCDagger(Method):
         """Policy input (benchmark/learners/features.py)."""
 
     smoke = {"iterations": 1, "epochs": 2}
+    # Each round refits BC once more: at ci two rounds keep a run inside the profile's
+    # wall-time cap (a 300 s hz3 fit with 5 rounds took 70 s of CPU).
+    profile_params = {"ci": {"iterations": 2}}
 
     def fit(self, ctx: FitContext) -> None:
         check_features(self.params.features)

@@ -38,7 +38,13 @@ from benchmark.learners.learned import (  # noqa: E402
     new_speed_policy,
     policy_actions,
 )
-from benchmark.oracles import STATE_CLASSES, IdmParams, idm_on_observation, one_step_error  # noqa: E402
+from benchmark.oracles import (  # noqa: E402
+    STATE_CLASSES,
+    IdmParams,
+    idm_on_observation,
+    one_step_error,
+    state_classes,
+)
 from benchmark.seeding import PURPOSE_DEMO, derive_seed  # noqa: E402
 from benchmark.tasks import load_tasks  # noqa: E402
 
@@ -125,6 +131,9 @@ def probe(task_id: str, profile: str, seed: int, only: list[str]) -> pd.DataFram
         ("BC Beta 2x32, 100 ep, kinematic, accel", "beta", kin, (32, 32), 100, "accel"),
         ("BC Beta 2x32, 300 ep, kinematic, accel", "beta", kin, (32, 32), 300, "accel"),
         ("MSE 2x32, 100 ep, kinematic", "mse", kin, (32, 32), 100, ""),
+        ("BC Beta 2x32, 100 ep, kinematic, accel, signal+junction x5", "beta", kin, (32, 32), 100,
+         "accel+x5"),
+        ("BC Beta 2x64, 100 ep, kinematic, accel", "beta", kin, (64, 64), 100, "accel"),
         ("BC Beta 2x32, 100 ep, kinematic, accel, cosine", "beta", kin, (32, 32), 100, "accel+cos"),
         ("BC Beta 2x32, 300 ep, kinematic, accel, cosine", "beta", kin, (32, 32), 300, "accel+cos"),
         ("BC Beta 2x32, 100 ep, all", "beta", slice(None), (32, 32), 100, "speed"),
@@ -141,13 +150,18 @@ def probe(task_id: str, profile: str, seed: int, only: list[str]) -> pd.DataFram
             continue
         x_tr, x_te = ((encode(obs[tr], m, cols), encode(obs[te], m, cols)) if cols == kin
                       else (obs[tr][:, cols], obs[te][:, cols]))
+        y_tr = nxt[tr]
+        if action.endswith("+x5"):  # oversample the rare classes where the expert brakes
+            rare = np.isin(state_classes(obs[tr], m), [2, 4])
+            x_tr = np.concatenate([x_tr] + [x_tr[rare]] * 4)
+            y_tr = np.concatenate([y_tr] + [y_tr[rare]] * 4)
         if kind == "beta":
-            pol = _beta(x_tr, nxt[tr], task=task, v_max=v_max, hidden=hidden,
+            pol = _beta(x_tr, y_tr, task=task, v_max=v_max, hidden=hidden,
                         epochs=epochs, action=action.split("+")[0], seed=seed,
                         cosine=action.endswith("+cos"))
             pred = pol.act(x_te, [])
         else:
-            fn = _mse(x_tr, nxt[tr], hidden=hidden, epochs=epochs, seed=seed, v_max=v_max)
+            fn = _mse(x_tr, y_tr, hidden=hidden, epochs=epochs, seed=seed, v_max=v_max)
             pred = fn(x_te)
         score(name, np.asarray(pred, dtype=np.float64), time.perf_counter() - t0)
     return pd.DataFrame(rows)
