@@ -79,6 +79,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     for name, info in _plugins(args).items():
         if info.available:
             flag = " (reference)" if info.cls.reference else ""
+            flag += " (tuned: not ranked with the paper's methods)" if info.cls.tuned else ""
             flag += "" if info.cls.listed else " (not in default sweeps)"
             print(f"  {name:18s} {', '.join(info.cls.protocols):40s}{flag}")
         else:
