@@ -259,6 +259,16 @@ class Method:
     def save(self, folder: Path) -> None:
         """Save what was learned (optional; called after fit, into the run's artifacts)."""
 
+    @classmethod
+    def unsupported(cls, task: Task) -> str | None:
+        """Why this method cannot run on ``task``, or None (the default: it can).
+
+        For needs a protocol cannot express (e.g. an expert that can be queried): the
+        planner skips such cells with this reason, which ``run --dry-run`` lists, instead of
+        running them into a failure.
+        """
+        return None
+
     def learned_reward(self, obs: np.ndarray, act: np.ndarray | None = None) -> np.ndarray:
         """Optional hook: the learned reward of states ``obs`` ``[N, D]`` (``[N]``).
 

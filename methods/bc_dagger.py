@@ -26,6 +26,7 @@ from benchmark.experts import expert_for
 from benchmark.learners.dagger import ROSS_2011, DaggerResult, fit_dagger
 from benchmark.learners.features import check_features
 from benchmark.learners.learned import BetaSpeedPolicy, clone
+from benchmark.tasks import Task
 
 
 class BCDagger(Method):
@@ -65,6 +66,15 @@ class BCDagger(Method):
     # Each round refits BC once more: at ci two rounds keep a run inside the profile's
     # wall-time cap (a 300 s hz3 fit with 5 rounds took 70 s of CPU).
     profile_params = {"ci": {"iterations": 2}}
+
+    @classmethod
+    def unsupported(cls, task: Task) -> str | None:
+        """Tasks whose expert cannot be queried are skipped with the reason."""
+        expert = expert_for(task)
+        if expert.queryable:
+            return None
+        return (f"BC-DAgger needs an expert it can query; {task.id}'s expert {expert.name!r} "
+                "cannot be (recorded, heterogeneous or stochastic drivers)")
 
     def fit(self, ctx: FitContext) -> None:
         check_features(self.params.features)

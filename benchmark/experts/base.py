@@ -52,6 +52,11 @@ class Expert:
         return False
 
     @property
+    def queryable(self) -> bool:
+        """True if :meth:`query_policy` can label states (an interactive learner may run)."""
+        return False
+
+    @property
     def is_learned(self) -> bool:
         """True for a learned policy (``model == "policy"``): built with torch, once per task."""
         return self.model == "policy"

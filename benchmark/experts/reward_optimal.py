@@ -35,6 +35,11 @@ class RewardOptimalExpert(Expert):
         """The trained policy drives, by its mode."""
         return _mode_policy(task, expert_policy)
 
+    @property
+    def queryable(self) -> bool:
+        """True: the trained policy can be asked."""
+        return True
+
     def query_policy(self, task: Task, demos: Demonstrations, expert_policy: Any) -> Any:
         """The trained policy itself, by its mode (what the demonstrations recorded)."""
         return _mode_policy(task, expert_policy)

@@ -79,13 +79,18 @@ class SumoModelExpert(Expert):
         """The task's vehicles with this model's vType(s)."""
         return expert_route_file(scenario, self)
 
+    @property
+    def queryable(self) -> bool:
+        """A homogeneous IDM driver: its law is known (:meth:`query_policy`)."""
+        return self.model == "IDM" and not self.hetero
+
     def query_policy(self, task: Task, demos: Demonstrations,
                      expert_policy: Any) -> IdmObsPolicy | None:
         """For a homogeneous IDM expert: its law on the observation (``IDM-obs``, one-step
         MAE 0.01-0.03 m/s against SUMO's own IDM on hz1, hz3 and gd; NOTES.md). Other
         models cannot be queried: a heterogeneous population's parameters are not in the
         observation, and Krauss is stochastic."""
-        if self.model != "IDM" or self.hetero:
+        if not self.queryable:
             return None
         p = self.params
         return IdmObsPolicy(len(demos.meta["lane_ids"]), float(demos.meta.get("v_max", 11.11)),

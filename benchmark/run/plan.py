@@ -100,6 +100,10 @@ def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[st
                 skipped.append(SkippedCell(task.id, cls.name,
                                            f"{cls.name} does not take part in {task.protocol}"))
                 continue
+            unsupported = cls.unsupported(task)
+            if unsupported:
+                skipped.append(SkippedCell(task.id, cls.name, unsupported))
+                continue
             params = dataclasses.asdict(cls.make_params(profile=profile))
             for rep in range(prof.seeds if max_reps is None else min(prof.seeds, max_reps)):
                 seeds = {

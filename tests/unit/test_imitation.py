@@ -202,3 +202,19 @@ def test_an_encoded_policy_drives_raw_observations_and_keeps_its_encoding(
     plain = BC(BC.make_params({"features": "all"}, profile="smoke"))
     plain.fit(toy_ctx)
     assert plain.warm_start().encoding is None
+
+
+def test_the_planner_skips_dagger_where_the_expert_cannot_be_queried(tmp_path: Path) -> None:
+    """A method's ``unsupported(task)`` keeps the cell out of the plan, with the reason, so a
+    sweep does not run it into a failure."""
+    from benchmark.plugins import discover
+    from benchmark.run.plan import plan
+
+    reg = load_tasks(TOY_TASKS)
+    runs, skipped = plan(reg, discover(), profile="smoke",
+                         tasks=["toy/trajectory-v1", "toy/krauss-sanity-v0"],
+                         methods=["BC-DAgger"], results=tmp_path)
+    assert {r.spec.task_id for r in runs} == {"toy/trajectory-v1"}
+    (cell,) = skipped
+    assert cell.task_id == "toy/krauss-sanity-v0" and "cannot be" in cell.reason
+    assert get_expert("krauss-sanity").queryable is False and get_expert("idm").queryable
