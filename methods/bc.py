@@ -25,7 +25,7 @@ import torch
 
 from benchmark.api import FitContext, Method
 from benchmark.learners.features import check_features
-from benchmark.learners.learned import BetaSpeedPolicy, bc_rows, clone
+from benchmark.learners.learned import BetaSpeedPolicy, bc_rows, clone, policy_record
 from benchmark.learners.nets import BetaPolicy
 
 MICHIE_1990 = """@inproceedings{michie1990cognitive,
@@ -80,11 +80,7 @@ class BC(Method):
         self._seed = ctx.seed
 
     def save(self, folder: Path) -> None:
-        window = self.net.speed_window
-        torch.save({"policy": self.net.state_dict(),
-                    "speed_window": None if window is None else window.to_dict(),
-                    "features": self.params.features, "n_lanes": self._lanes},
-                   Path(folder) / "model.pt")
+        torch.save(policy_record(self.net), Path(folder) / "model.pt")
 
     def policy(self) -> BetaSpeedPolicy:
         return BetaSpeedPolicy(self.net, mode=self.params.eval_mode, seed=self._seed)

@@ -25,7 +25,7 @@ from benchmark.api import FitContext, Method, PluginError
 from benchmark.experts import expert_for
 from benchmark.learners.dagger import ROSS_2011, DaggerResult, fit_dagger
 from benchmark.learners.features import check_features
-from benchmark.learners.learned import BetaSpeedPolicy, clone
+from benchmark.learners.learned import BetaSpeedPolicy, clone, policy_record
 from benchmark.tasks import Task
 
 
@@ -99,11 +99,7 @@ class BCDagger(Method):
         ctx.log({"phase": "dagger", "done": True, **asdict(self.result)})
 
     def save(self, folder: Path) -> None:
-        window = self.net.speed_window
-        torch.save({"policy": self.net.state_dict(),
-                    "speed_window": None if window is None else window.to_dict(),
-                    "features": self.params.features, "n_lanes": self._lanes},
-                   Path(folder) / "model.pt")
+        torch.save(policy_record(self.net), Path(folder) / "model.pt")
         result: DaggerResult = self.result
         (Path(folder) / "dagger.json").write_text(json.dumps(asdict(result), indent=2) + "\n")
 

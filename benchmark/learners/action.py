@@ -55,6 +55,7 @@ from typing import Any
 import numpy as np
 
 from benchmark.env.core import N_FEATURES, feature_index
+from benchmark.learners.wrappers import ForwardingEnv
 
 #: The parameterisations a plugin's ``action`` parameter may name.
 ACTIONS: tuple[str, ...] = ("window", "speed", "accel")
@@ -172,28 +173,21 @@ def check_action(name: str) -> None:
                          "(see benchmark/learners/action.py for what each means)")
 
 
-class WindowActionEnv:
+class WindowActionEnv(ForwardingEnv):
     """An agent-batch environment whose actions are window actions ``u`` instead of speeds.
 
     Wraps the traffic environment for PS-TRPO: ``step(u)`` turns each acting vehicle's ``u``
     into a speed with the observation it acted on, then steps the wrapped environment. Any
-    other attribute (``stats``, ``reward_fn``, ``close``...) is the wrapped environment's.
+    other attribute (``stats``, ``reward_fn``, ``close``...) is the wrapped environment's
+    (:class:`~benchmark.learners.wrappers.ForwardingEnv`).
     """
 
+    own = ("window", "_obs")
+
     def __init__(self, env: Any, window: SpeedWindow) -> None:
-        self.env = env
+        super().__init__(env)
         self.window = window
         self._obs = np.zeros((0, 0), dtype=np.float32)
-
-    def __getattr__(self, name: str) -> Any:
-        # Only called for attributes not found here: delegate to the wrapped env.
-        return getattr(self.env, name)
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        if name in ("env", "window", "_obs"):
-            object.__setattr__(self, name, value)
-        else:  # e.g. reward_fn: set it where the simulation reads it
-            setattr(self.env, name, value)
 
     @property
     def action_low(self) -> float:

@@ -54,9 +54,10 @@ from benchmark.env.core import N_FEATURES, feature_index
 from benchmark.learners import npmlp
 from benchmark.learners.action import SpeedWindow, action_space, make_window
 from benchmark.learners.features import (
-    EncodedEnv,
+    apply_encoding,
     check_features,
-    encode,
+    encoded_env,
+    encoding_for,
     input_width,
 )
 from benchmark.learners.learned import (
@@ -66,6 +67,7 @@ from benchmark.learners.learned import (
     fit_bc,
     policy_actions,
     policy_env,
+    policy_record,
 )
 from benchmark.learners.nets import BetaPolicy, adam, mlp
 from benchmark.learners.ps_trpo import PSTRPO, PSTRPOConfig
@@ -166,9 +168,6 @@ class AdversarialTrainer:
         # Speed actions are seen as the speed the environment applies: clipped to what the
         # dynamics allow from the current speed (the window of the task's dynamics).
         self.feasible = feasible
-        #: Raw observation -> the learner's input (benchmark.learners.features); identity
-        #: for the paper's input. Applied to the states a protocol asks the reward about.
-        self.encode_obs: Callable[[np.ndarray], np.ndarray] = lambda o: o
         self.rng = np.random.default_rng(seed)
         self.std = Standardizer(expert.obs)
         self.low, self.high = algo.policy.low, algo.policy.high
@@ -365,7 +364,8 @@ class AdversarialTrainer:
         """The learned reward of states: AIRL's ``r_theta(s)``; for GAIL the surrogate
         ``logit D(s, a)`` at ``a`` (default: the policy's mean action). ``obs`` are raw
         observations (encoded here if the learner reads an encoding)."""
-        obs = np.asarray(self.encode_obs(np.asarray(obs, dtype=np.float32)), dtype=np.float32)
+        obs = np.asarray(apply_encoding(np.asarray(obs, dtype=np.float32),
+                                        self.algo.policy.encoding), dtype=np.float32)
         z = self.std(torch.tensor(obs))  # a copy: demos are read-only
         if isinstance(self.disc, AIRLDiscriminator):
             return self.disc.reward(z).numpy()
@@ -467,9 +467,6 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
     check_features(p.features)
     n_lanes = len(demos.meta["lane_ids"])
 
-    def enc(o: np.ndarray) -> np.ndarray:
-        return encode(o, n_lanes, p.features)
-
     obs_dim = input_width(p.features, n_lanes)
     v_max = float(demos.meta.get("v_max", 11.11))
     cfg = PSTRPOConfig(gamma=p.gamma, gae_lambda=p.gae_lambda, max_kl=p.max_kl,
@@ -482,9 +479,9 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
                                      ctx.task.step_length, v_max)
     algo = PSTRPO(obs_dim, low, high, cfg)
     algo.policy.speed_window = window
-    algo.policy.encoding = None if p.features == "all" else (n_lanes, p.features)
+    algo.policy.encoding = encoding_for(p.features, n_lanes)
     bc_obs, bc_speed = bc_rows(demos)
-    bc_obs = enc(bc_obs)
+    bc_obs = apply_encoding(bc_obs, algo.policy.encoding)
     if p.bc_epochs > 0:
         fit_bc(algo.policy, bc_obs, policy_actions(algo.policy, bc_obs, bc_speed),
                epochs=p.bc_epochs, batch_size=p.batch_size, lr=p.lr,
@@ -497,16 +494,13 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
             disc: Discriminator = AIRLDiscriminator(obs_dim, tuple(p.hidden), p.gamma)
         else:
             disc = GAILDiscriminator(obs_dim, tuple(p.hidden))
-    trainer = AdversarialTrainer(algo, disc, ExpertTransitions(demos, algo.policy, enc),
+    trainer = AdversarialTrainer(algo, disc, ExpertTransitions(demos, algo.policy),
                                  AdversarialConfig(p.disc_epochs, p.batch_size, p.lr,
                                                    tuple(p.hidden), p.gamma,
                                                    p.disc_grad_penalty), seed=ctx.seed,
                                  feasible=make_window(obs_dim, ctx.task.dynamics,
                                                       ctx.task.step_length, v_max))
-    trainer.encode_obs = enc
-    raw_env = ctx.make_env()
-    env = policy_env(algo.policy,
-                     raw_env if p.features == "all" else EncodedEnv(raw_env, n_lanes, p.features))
+    env = policy_env(algo.policy, encoded_env(ctx.make_env(), algo.policy.encoding))
     try:
         steps = ctx.budget if p.train_steps <= 0 else min(p.train_steps, ctx.budget)
         trainer.learn(env, steps, log=ctx.log, progress=ctx.progress,
@@ -519,12 +513,8 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
 def save_adversarial(trainer: AdversarialTrainer, folder: Any) -> None:
     """Save generator, discriminator and the input standardisation."""
     folder = Path(folder)
-    window = trainer.algo.policy.speed_window
-    torch.save({"policy": trainer.algo.policy.state_dict(),
-                "speed_window": None if window is None else window.to_dict(),
-                "encoding": trainer.algo.policy.encoding,
-                "discriminator": trainer.disc.state_dict(),
-                "std_mean": trainer.std.mean, "std_std": trainer.std.std},
+    torch.save(policy_record(trainer.algo.policy, discriminator=trainer.disc.state_dict(),
+                             std_mean=trainer.std.mean, std_std=trainer.std.std),
                folder / "model.pt")
     if isinstance(trainer.disc, AIRLDiscriminator):
         torch.save({"reward_net": trainer.disc.reward_net.state_dict(),

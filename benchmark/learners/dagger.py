@@ -81,6 +81,7 @@ def fit_dagger(ctx: Any, expert: Any, fit: Callable[[np.ndarray, np.ndarray, flo
     data_act: list[np.ndarray] = [np.asarray(speed0, dtype=np.float32)]
     model = fit(data_obs[0], data_act[0], 1.0)
     queries = done = 0
+    rows = len(data_act[0])
     steps_cap = max_rollout_steps or ctx.horizon_steps
     for it in range(iterations):
         left = ctx.budget - ctx.sim_steps_used - 1  # a reset costs a step too
@@ -94,15 +95,14 @@ def fit_dagger(ctx: Any, expert: Any, fit: Callable[[np.ndarray, np.ndarray, flo
         queries += len(visited)
         data_obs.append(visited)
         data_act.append(labels)
-        rows = sum(len(a) for a in data_act)
+        rows += len(labels)
         model = fit(np.concatenate(data_obs), np.concatenate(data_act), len(data_act[0]) / rows)
         done = it + 1
         ctx.log({"phase": "dagger", "iteration": done, "visited_rows": len(visited),
-                 "expert_queries": queries, "rows": int(sum(len(a) for a in data_act)),
+                 "expert_queries": queries, "rows": rows,
                  "sim_steps_used": int(ctx.sim_steps_used)})
         ctx.progress(done / max(iterations, 1))
-    return model, DaggerResult(done, queries, len(data_act[0]),
-                               int(sum(len(a) for a in data_act)))
+    return model, DaggerResult(done, queries, len(data_act[0]), rows)
 
 
 def _rollout(ctx: Any, policy: Any, *, seed: int, steps: int) -> np.ndarray:
@@ -115,10 +115,11 @@ def _rollout(ctx: Any, policy: Any, *, seed: int, steps: int) -> np.ndarray:
         for _ in range(steps):
             if env.done:
                 break
+            act = np.zeros(0)
             if len(ids):
                 seen.append(np.array(obs, dtype=np.float32, copy=True))
-            act = np.asarray(policy.act(obs, list(ids)), dtype=np.float64) if len(ids) else None
-            b = env.step(act if act is not None else np.zeros(0))
+                act = np.asarray(policy.act(obs, list(ids)), dtype=np.float64)
+            b = env.step(act)
             ids, obs = b.ids, b.obs
     finally:
         env.close()

@@ -29,12 +29,17 @@ from typing import Any
 import numpy as np
 
 from benchmark.env.core import FAR, N_FEATURES, feature_index
+from benchmark.learners.wrappers import ForwardingEnv
 
 #: The encodings a ``features`` parameter may name.
 FEATURE_SETS: tuple[str, ...] = ("all", "physical", "kinematic")
 #: Names of the columns ``"kinematic"`` puts before the physical features.
 KINEMATIC_NAMES: tuple[str, ...] = ("closing_speed", "inverse_gap", "leader_stop_decel",
                                     "stopline_gap", "inverse_stopline_gap", "stopline_decel")
+
+#: What a policy carries about its input (``BetaPolicy.encoding``): ``(n_lanes, name)`` of
+#: the encoding it reads, or None for the observation as it is (``"all"``).
+Encoding = tuple[int, str] | None
 
 
 def check_features(name: str) -> None:
@@ -50,6 +55,23 @@ def input_width(name: str, n_lanes: int) -> int:
     if name == "all":
         return n_lanes + N_FEATURES
     return N_FEATURES + (len(KINEMATIC_NAMES) if name == "kinematic" else 0)
+
+
+def encoding_for(name: str, n_lanes: int) -> Encoding:
+    """The :data:`Encoding` a policy with input ``name`` carries (None for ``"all"``)."""
+    check_features(name)
+    return None if name == "all" else (int(n_lanes), name)
+
+
+def apply_encoding(obs: np.ndarray, encoding: Encoding) -> np.ndarray:
+    """Raw observations as a policy with ``encoding`` reads them (unchanged for None)."""
+    return obs if encoding is None else encode(obs, *encoding)
+
+
+def encoded_env(env: Any, encoding: Encoding) -> Any:
+    """``env`` as a policy with ``encoding`` sees it: wrapped in :class:`EncodedEnv`, or
+    unchanged for None."""
+    return env if encoding is None else EncodedEnv(env, *encoding)
 
 
 def encode(obs: np.ndarray, n_lanes: int, name: str) -> np.ndarray:
@@ -81,10 +103,11 @@ def encode(obs: np.ndarray, n_lanes: int, name: str) -> np.ndarray:
     return np.concatenate([extra.astype(np.float32), phys], axis=1)
 
 
-class EncodedEnv:
+class EncodedEnv(ForwardingEnv):
     """An agent-batch environment whose observations are an encoding of the wrapped one's
     (:func:`encode`): what a learner that trains in the simulation on an encoded input
-    drives (the adversarial generators). Every other attribute is the wrapped env's.
+    drives (the adversarial generators, dynamics-transfer retraining). Every other attribute
+    is the wrapped env's (:class:`~benchmark.learners.wrappers.ForwardingEnv`).
 
     Args:
         env: The environment (``reset``, ``step`` returning a ``StepBatch``).
@@ -92,17 +115,13 @@ class EncodedEnv:
         features: The encoding's name.
     """
 
+    own = ("n_lanes", "features")
+
     def __init__(self, env: Any, n_lanes: int, features: str) -> None:
         check_features(features)
-        object.__setattr__(self, "env", env)
-        object.__setattr__(self, "n_lanes", int(n_lanes))
-        object.__setattr__(self, "features", features)
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.env, name)
-
-    def __setattr__(self, name: str, value: Any) -> None:  # e.g. reward_fn: the sim reads it
-        setattr(self.env, name, value)
+        super().__init__(env)
+        self.n_lanes = int(n_lanes)
+        self.features = features
 
     def _enc(self, obs: np.ndarray) -> np.ndarray:
         return encode(obs, self.n_lanes, self.features)

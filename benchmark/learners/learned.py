@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from benchmark.learners.action import WindowActionEnv, action_space
-from benchmark.learners.features import encode
+from benchmark.learners.features import apply_encoding, encode, encoding_for
 from benchmark.learners.nets import BetaPolicy, adam
 
 
@@ -40,8 +40,7 @@ class BetaSpeedPolicy:
         if len(obs) == 0:
             return np.zeros(0)
         p = self.policy
-        if p.encoding is not None:  # the policy reads an encoding of the observation
-            obs = encode(obs, *p.encoding)
+        obs = apply_encoding(obs, p.encoding)  # the input the policy reads
         if self.mode == "mode":
             with torch.no_grad():
                 d = p.dist(torch.tensor(np.asarray(obs), dtype=torch.float32))
@@ -140,8 +139,17 @@ def clone(raw_obs: np.ndarray, speeds: np.ndarray, *, n_lanes: int, v_max: float
     fit_bc(net, obs, policy_actions(net, obs, speeds), epochs=epochs,
            batch_size=params.batch_size, lr=params.lr, rng=np.random.default_rng(ctx.seed),
            log=ctx.log if log else None, progress=ctx.progress if log else None)
-    net.encoding = None if params.features == "all" else (int(n_lanes), params.features)
+    net.encoding = encoding_for(params.features, n_lanes)
     return net
+
+
+def policy_record(policy: BetaPolicy, **extra: Any) -> dict[str, Any]:
+    """What a plugin saves of a fitted Beta policy (``model.pt``): its weights, action
+    window and input encoding, enough to rebuild how it acts; ``extra`` adds entries."""
+    window = policy.speed_window
+    return {"policy": policy.state_dict(),
+            "speed_window": None if window is None else window.to_dict(),
+            "encoding": policy.encoding, **extra}
 
 
 def new_speed_policy(obs_dim: int, v_max: float, *, action: str, dynamics: Any,
@@ -182,22 +190,23 @@ class ExpertTransitions:
     """The demonstrations as (s, a, s', exit) transitions, sampled in minibatches.
 
     Rows truncated by the horizon are left out: their next state is unknown. ``policy``, if
-    given, converts the demonstrated speeds into its action units (:func:`policy_actions`);
-    ``encode_obs``, if given, maps raw observations to the learner's input encoding
-    (``benchmark.learners.features``).
+    given, sets the units: the observations are encoded as it reads them
+    (``BetaPolicy.encoding``, ``benchmark.learners.features``) and the demonstrated speeds
+    are converted into its action units (:func:`policy_actions`).
     """
 
-    def __init__(self, demos: Any, policy: BetaPolicy | None = None,
-                 encode_obs: Any = None) -> None:
+    def __init__(self, demos: Any, policy: BetaPolicy | None = None) -> None:
         tr = demos.transitions()
         keep = ~tr["truncated"]
-        enc = encode_obs if encode_obs is not None else (lambda o: o)
-        self.obs = np.ascontiguousarray(enc(tr["obs"][keep]), dtype=np.float32)
+        encoding = None if policy is None else policy.encoding
+        self.obs = np.ascontiguousarray(apply_encoding(tr["obs"][keep], encoding),
+                                        dtype=np.float32)
         act = tr["action"][keep]
         if policy is not None:
             act = policy_actions(policy, self.obs, act)
         self.act = np.ascontiguousarray(act, dtype=np.float32)
-        self.next_obs = np.ascontiguousarray(enc(tr["next_obs"][keep]), dtype=np.float32)
+        self.next_obs = np.ascontiguousarray(apply_encoding(tr["next_obs"][keep], encoding),
+                                             dtype=np.float32)
         self.terminal = np.ascontiguousarray(tr["terminal"][keep], dtype=bool)
 
     def __len__(self) -> int:

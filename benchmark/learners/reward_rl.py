@@ -28,7 +28,7 @@ import torch
 from benchmark.env.core import N_FEATURES
 from benchmark.env.make import make_sim
 from benchmark.learners.action import SpeedWindow, action_space, make_window
-from benchmark.learners.features import EncodedEnv
+from benchmark.learners.features import encoded_env
 from benchmark.learners.learned import BetaSpeedPolicy, policy_env
 from benchmark.learners.nets import BetaPolicy
 from benchmark.learners.ps_trpo import PSTRPO, PSTRPOConfig
@@ -267,7 +267,7 @@ def train_reward_policy(scenario: Any, task: Any, horizon: float, dynamics: Any,
         algo.policy.encoding = encoding
     # A policy that reads an encoding trains on encoded observations (the reward function
     # is the simulation's, on raw states).
-    env = sim if encoding is None else EncodedEnv(sim, *encoding)
+    env = encoded_env(sim, encoding)
     try:
         algo.learn(policy_env(algo.policy, env), steps,
                    callback=(lambda info: log({"phase": "retrain", **info})) if log else None)
