@@ -64,6 +64,11 @@ class PluginError(RuntimeError):
     """A plugin is unknown, invalid or broken; the message says which and why."""
 
 
+class BudgetExceeded(PluginError):
+    """A run spent more training simulator steps than its budget allows (``sim_steps`` plus
+    one episode's worth of slack: a rollout in flight when the budget ends may finish)."""
+
+
 # ---------------------------------------------------------------------------------------------
 # What a method returns
 # ---------------------------------------------------------------------------------------------
@@ -162,8 +167,29 @@ class FitContext:
         return int(round(self.profile.horizon / self.task.step_length))
 
     def charge(self, steps: int) -> None:
-        """Count simulator steps spent (e.g. by trials run in worker processes)."""
+        """Count simulator steps spent (e.g. by trials run in worker processes).
+
+        Raises:
+            BudgetExceeded: once the run is over its budget (:meth:`check_budget`).
+        """
         self.sim_steps_used += int(steps)
+        self.check_budget()
+
+    def check_budget(self) -> None:
+        """Fail the run if it has spent more than ``budget`` plus one episode
+        (``horizon_steps``) of training simulator steps: the budget is what makes methods
+        of different kinds comparable, so a run over it is not a result.
+
+        Raises:
+            BudgetExceeded: naming what was spent, the budget and what to do.
+        """
+        limit = self.budget + self.horizon_steps
+        if self.sim_steps_used > limit:
+            raise BudgetExceeded(
+                f"the method spent {self.sim_steps_used} training simulator steps, over its "
+                f"budget of {self.budget} (the profile's sim_steps) plus one episode of "
+                f"{self.horizon_steps} steps; stop training when ctx.sim_steps_used reaches "
+                "ctx.budget")
 
     def make_env(self, *, seed: int | None = None, horizon: float | None = None,
                  accel: float | None = None, decel: float | None = None,
@@ -177,6 +203,8 @@ class FitContext:
         class _Charged(base):
             def _advance(self) -> list[str]:
                 ctx.sim_steps_used += 1
+                if ctx.sim_steps_used > ctx.budget:  # cheap test first: the common case
+                    ctx.check_budget()
                 return super()._advance()
 
         dyn = self.task.dynamics

@@ -42,7 +42,15 @@ def check_actions(actions: Any, ids: list[str], high: float, *, tol: float = 1e-
     Raises:
         ActionError: naming the first offending vehicle and value.
     """
-    a = np.asarray(actions, dtype=np.float64).reshape(-1)
+    if actions is None:
+        raise ActionError(f"policy returned None instead of {len(ids)} speeds: act(obs, ids) "
+                          "must return an array of one speed (m/s) per vehicle")
+    try:
+        a = np.asarray(actions, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise ActionError(f"policy returned a {type(actions).__name__} that is not an array "
+                          f"of numbers ({exc}): act(obs, ids) must return one speed (m/s) per "
+                          "vehicle") from None
     if a.shape[0] != len(ids):
         raise ActionError(f"policy returned {a.shape[0]} actions for {len(ids)} vehicles")
     bad = ~np.isfinite(a)

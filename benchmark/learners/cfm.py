@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from benchmark.api import FitContext, Method, SumoModel
+from benchmark.api import FitContext, Method, PluginError, SumoModel
 from benchmark.env.make import make_sim
 from benchmark.learners.calibration import (
     KRAUSS_SPACE,
@@ -176,10 +176,23 @@ def merge_results(first: CalibrationResult, second: CalibrationResult | None) ->
 
 
 def n_trials(ctx: Any, override: int | None) -> int:
-    """Trials from the profile's simulator-step budget (one trial = one horizon)."""
+    """Trials from the profile's simulator-step budget (one trial = one horizon).
+
+    At least two (a search compares), which a budget of one to two horizons pays for within
+    the one-episode slack of :meth:`~benchmark.api.FitContext.check_budget`.
+
+    Raises:
+        PluginError: if the budget does not pay for one trial (e.g. ``sim_steps: 0``).
+    """
     if override:
         return int(override)
-    return max(2, ctx.budget // max(ctx.horizon_steps, 1))
+    horizon = max(ctx.horizon_steps, 1)
+    if ctx.budget < horizon:
+        raise PluginError(
+            f"a simulator-step budget of {ctx.budget} (the profile's sim_steps) does not pay "
+            f"for one calibration trial of {horizon} steps (one horizon); give the profile "
+            f"sim_steps >= {horizon}, or set the plugin's 'trials'")
+    return max(2, ctx.budget // horizon)
 
 
 def save_result(res: CalibrationResult, folder: Path) -> None:

@@ -301,6 +301,7 @@ def _run(spec: RunSpec, tmp: Path, manifest: dict[str, Any], diag: Any,
     t0 = time.perf_counter()
     method.fit(ctx)
     fit_time = time.perf_counter() - t0
+    ctx.check_budget()  # again: a plugin may have caught the BudgetExceeded raised in fit
     progress.stage = "save"
     method.save(tmp / "artifacts")
     progress.stage = "evaluate"
@@ -311,6 +312,7 @@ def _run(spec: RunSpec, tmp: Path, manifest: dict[str, Any], diag: Any,
     by_label = evaluation.rows
     eval_info = {"eval_time": time.perf_counter() - t1, "sim_steps_eval": evaluation.sim_steps,
                  **evaluation.info}
+    ctx.check_budget()  # a protocol's retraining (dynamics transfer) is charged to the run
     progress.stage = "store"
     # Wall time stays in the manifest, not in the metric rows: rows are deterministic.
     # A run may report several rows (dynamics transfer: "<method>" and "<method> (D)").

@@ -84,6 +84,9 @@ PROFILES: tuple[str, ...] = ("smoke", "ci", "paper")
 #: Versioned task ids in the style of Gymnasium: ``<dataset>/<name>-v<N>``.
 TASK_ID_PATTERN: str = r"^[a-z0-9-]+/[a-z0-9-]+-v[0-9]+$"
 _TASK_ID_RE = re.compile(TASK_ID_PATTERN)
+#: The longest horizon a profile may ask for (s): a day. The shipped datasets hold one hour
+#: of demand (NGSIM LA five), and every step's vehicle states are kept in memory.
+MAX_HORIZON: float = 86_400.0
 
 # The path shown for a Task that was built in Python rather than loaded from a file.
 _NO_FILE = "<tasks>"
@@ -438,6 +441,14 @@ class Task(BaseModel):
                 "profiles",
             )
         for name, prof in self.profiles.items():
+            if prof.horizon > MAX_HORIZON:
+                _fail(
+                    f"horizon {prof.horizon:g} s is longer than {MAX_HORIZON:g} s (a day): the "
+                    "datasets hold an hour or a few of demand, and demonstrations and the "
+                    "evaluation trajectory keep every vehicle's state at every step, so a "
+                    "longer horizon only fills memory; give the simulated seconds you mean",
+                    "profiles", name, "horizon",
+                )
             steps = prof.horizon / self.step_length
             if not math.isclose(steps, round(steps), rel_tol=0.0, abs_tol=1e-9):
                 # A fractional step count would be silently rounded by horizon_steps().

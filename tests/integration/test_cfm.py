@@ -37,7 +37,10 @@ TRUTH = get_expert("krauss-sanity").params
 @pytest.fixture(scope="module")
 def setting(tmp_path_factory: pytest.TempPathFactory):
     task = load_tasks().get("tiny/krauss-sanity-v0")
-    prof = task.profile("ci").model_copy(update={"horizon": HORIZON})
+    # The budget pays for the 120 trials the searches below are asked for (the harness fails
+    # a run that spends more than its sim_steps: FitContext.check_budget).
+    prof = task.profile("ci").model_copy(update={"horizon": HORIZON,
+                                                 "sim_steps": 120 * int(HORIZON)})
     sc = build(task.dataset)
     demos = demonstrations_for(task, HORIZON, 11, scenario=sc,
                                cache=tmp_path_factory.mktemp("demos"))
