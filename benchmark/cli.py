@@ -246,7 +246,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         make_backend(args.backend, address=args.address)
     reg = _registry(args)
     plugins = _plugins(args)
-    results = Path(args.results or DEFAULT_RESULTS)
+    results = Path(args.results or DEFAULT_RESULTS).absolute()
+    problem = _unwritable(results) if not args.dry_run else ""
+    if problem:
+        print(f"error: --results {results}: {problem}", file=sys.stderr)
+        return 2
     runs, skipped = plan(reg, plugins, profile=args.profile, tasks=args.tasks,
                          methods=args.methods, results=results, n_workers=workers,
                          extra_plugins=args.plugin, max_reps=max_reps, wall_time_scale=scale)
@@ -327,20 +331,34 @@ def cmd_run(args: argparse.Namespace) -> int:
               "done to pick up any it did not finish")
     if args.report:
         cmd_report(args)
+    attempted = len(res.finished) + len(res.failed)
+    if attempted and not res.finished and len(res.not_started) == attempted:
+        print(f"error: none of the {attempted} run(s) could start (see above); nothing was "
+              "run", file=sys.stderr)
+        return 1
     return 1 if res.failed and args.strict else 0
 
 
 def cmd_collect(args: argparse.Namespace) -> int:
-    from benchmark.results import collect
+    from benchmark.atomicio import atomic_path
+    from benchmark.results import ReportError, collect
     from benchmark.run.paths import DEFAULT_RESULTS
 
     results = Path(args.results or DEFAULT_RESULTS)
-    rows, runs = collect(results, args.profile)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    rows.to_parquet(out / "metrics.parquet", index=False)
-    rows.to_csv(out / "metrics.csv", index=False)
-    runs.to_csv(out / "runs.csv", index=False)
+    if out.exists() and not out.is_dir():
+        raise ReportError(f"--out {out} is a file; collect writes three files into a "
+                          "folder: give a folder path")
+    rows, runs = collect(results, args.profile)
+    with atomic_path(out / "metrics.parquet") as tmp:
+        rows.to_parquet(tmp, index=False, engine="pyarrow")
+    with atomic_path(out / "metrics.csv") as tmp:
+        rows.to_csv(tmp, index=False)
+    with atomic_path(out / "runs.csv") as tmp:
+        runs.to_csv(tmp, index=False)
+    bad = runs[runs["status"].isin(["damaged", "stray"])] if len(runs) else runs
+    for r in bad.itertuples(index=False):
+        print(f"  {r.status:7s} {r.manifest_path}: {r.error}")
     print(f"{len(runs)} runs ({(runs['status'] == 'finished').sum() if len(runs) else 0} finished), "
           f"{len(rows)} metric rows -> {out}/metrics.parquet, metrics.csv, runs.csv")
     return 0
@@ -353,10 +371,49 @@ def cmd_report(args: argparse.Namespace) -> int:
     results = Path(args.results or DEFAULT_RESULTS)
     out = Path(getattr(args, "out", None) or Path("reports") / args.profile)
     paths = report(results, out, profile=args.profile, registry=_registry(args),
-                   plugins=_plugins(args), include_stale=getattr(args, "include_stale", False))
+                   plugins=_plugins(args), include_stale=getattr(args, "include_stale", False),
+                   allow_empty=getattr(args, "allow_empty", False))
     for p in paths:
         print(f"wrote {p}")
     return 0
+
+
+def cmd_doctor(args: argparse.Namespace) -> int:
+    from benchmark.run.doctor import examine, fix
+    from benchmark.run.paths import DEFAULT_RESULTS
+
+    results = Path(args.results or DEFAULT_RESULTS)
+    if not results.is_dir():
+        print(f"error: results folder {results} does not exist", file=sys.stderr)
+        return 2
+    findings = examine(results, registry=_registry(args), plugins=_plugins(args),
+                       profile=args.profile)
+    for f in findings:
+        print(f"{f.kind:8s} {f.path}: {f.problem}")
+    counts = {k: sum(f.kind == k for f in findings)
+              for k in ("damaged", "stray", "orphaned", "stale")}
+    print(", ".join(f"{n} {k}" for k, n in counts.items()) + f" in {results}")
+    if args.fix:
+        moved = fix(results, findings)
+        for f, dest in moved:
+            print(f"moved   {f.path} -> {dest}")
+        print(f"moved {len(moved)} entr{'y' if len(moved) == 1 else 'ies'} aside (nothing "
+              "deleted); `run` redoes the damaged runs" if moved else "nothing to move")
+        return 0
+    return 1 if counts["damaged"] or counts["stray"] or counts["orphaned"] else 0
+
+
+def _unwritable(results: Path) -> str:
+    """Why runs cannot be stored under ``results`` ("" if they can)."""
+    if results.exists() and not results.is_dir():
+        return "is a file, not a folder; give the folder results go to"
+    probe = results
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        return (f"cannot write there ({probe} is not writable, e.g. a read-only mount); "
+                "give a writable folder")
+    return ""
 
 
 def cmd_cite(args: argparse.Namespace) -> int:
@@ -472,7 +529,21 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--include-stale", action="store_true",
                    help="also put runs made by older code or settings into the tables (by "
                         "default they are listed as 'stale' and left out of every mean)")
+    s.add_argument("--allow-empty", action="store_true",
+                   help="render even from a missing or empty results folder (by default that "
+                        "is an error: an empty report would replace a good one)")
     s.set_defaults(func=cmd_report)
+
+    s = sub.add_parser("doctor", help="check the results store: damaged, stray, orphaned and "
+                                      "stale entries; --fix moves them aside")
+    s.add_argument("--results", default=None, help="results folder (default: results/)")
+    s.add_argument("--profile", default=None, choices=["smoke", "ci", "paper"],
+                   help="only this profile's runs")
+    s.add_argument("--plugin", action="append", default=None, help="extra plugin")
+    s.add_argument("--fix", action="store_true",
+                   help="move damaged, stray and orphaned entries to <results>/.doctor/<time>/ "
+                        "(never deletes; stale runs stay: `run` reruns them)")
+    s.set_defaults(func=cmd_doctor)
 
     s = sub.add_parser("cite", help="print BibTeX of the methods in a table (and --suite for the benchmark)")
     s.add_argument("--methods", nargs="*", default=None, help="method names (default: all listed)")
@@ -496,6 +567,7 @@ def main(argv: list[str] | None = None) -> int:
     from benchmark.datasets import DatasetError
     from benchmark.ngsim import NgsimDataMissing
     from benchmark.plugins import PluginError
+    from benchmark.results import ReportError
     from benchmark.run.backends import BackendError
     from benchmark.sumo import SumoUnavailableError
     from benchmark.tasks import TaskConfigError
@@ -503,6 +575,6 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except (TaskConfigError, PluginError, DatasetError, SumoUnavailableError,
-            BackendError, NgsimDataMissing) as exc:
+            BackendError, NgsimDataMissing, ReportError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

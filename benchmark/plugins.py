@@ -16,6 +16,7 @@ import hashlib
 import importlib
 import importlib.util
 import inspect
+import re
 import sys
 import traceback
 from dataclasses import dataclass
@@ -24,11 +25,42 @@ from typing import Any
 
 from benchmark.api import ROLES, Method, PluginError
 from benchmark.protocols import protocol_names
+from benchmark.run.spec import slug
 from benchmark.tasks import PROFILES
 from benchmark.versioning import module_closure
 
 #: The repository's own methods folder.
 METHODS_DIR = Path(__file__).resolve().parent.parent / "methods"
+#: What a method name may be: it names a results folder, a table row and a CLI argument.
+#: A letter or digit first (so never a hidden or ``..`` folder), then letters, digits,
+#: spaces and ``-_.+()``; at most :data:`NAME_MAX` characters.
+NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9 _.+()-]*$"
+NAME_MAX = 40
+_NAME_RE = re.compile(NAME_PATTERN)
+
+
+def check_name(name: Any, where: str) -> None:
+    """Refuse a method name that is not safe as a folder, row and argument.
+
+    Raises:
+        PluginError: naming ``where`` (the plugin's file), the name and the rule it breaks.
+    """
+    if not isinstance(name, str) or not name.strip():
+        raise PluginError(f"{where}: class attribute 'name' must be a non-empty string")
+    if len(name) > NAME_MAX:
+        raise PluginError(f"{where}: method name {name!r} is {len(name)} characters long; "
+                          f"the limit is {NAME_MAX}")
+    if not _NAME_RE.match(name) or name != name.strip():
+        raise PluginError(
+            f"{where}: method name {name!r} is not allowed: it must start with a letter or "
+            "digit and hold only letters, digits, spaces and - _ . + ( ) (no leading or "
+            "trailing space); rename the class attribute 'name'")
+
+
+def name_key(name: str) -> str:
+    """What two method names must not share: their results folder on a case-insensitive
+    file system (the slug, lower-cased)."""
+    return slug(name).lower()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -117,8 +149,11 @@ def validate_class(cls: type) -> None:
     where = f"{cls.__module__}.{cls.__qualname__}"
     if not (inspect.isclass(cls) and issubclass(cls, Method)):
         raise PluginError(f"{where} is not a subclass of benchmark.api.Method")
-    if not isinstance(cls.name, str) or not cls.name.strip():
-        raise PluginError(f"{where}: class attribute 'name' must be a non-empty string")
+    try:
+        where = f"{inspect.getfile(cls)} ({cls.__qualname__})"
+    except (TypeError, OSError):
+        pass
+    check_name(cls.name, where)
     if not dataclasses.is_dataclass(cls.Params):
         raise PluginError(f"{where}: 'Params' must be a @dataclass")
     known = protocol_names()
@@ -192,21 +227,50 @@ def load_spec(spec: str) -> PluginInfo:
 def discover(extra: list[str] | None = None, methods_dir: Path | None = None) -> dict[str, PluginInfo]:
     """All plugins: ``methods_dir/[!_]*.py`` (sorted) plus ``extra`` files or specs.
 
+    Two plugins whose names share a results folder (equal after :func:`name_key`: the same
+    slug, ignoring case) cannot both be kept. Among the ``methods_dir`` files the second is
+    listed unavailable with the reason; an ``extra`` plugin (``--plugin``) that clashes with
+    any other is an error, since the user asked for it by name and must not silently get
+    the built-in one instead.
+
+    Raises:
+        PluginError: for an ``extra`` path that does not exist or is a folder, or an
+            ``extra`` plugin whose name clashes with another plugin's.
+
     Returns:
-        name -> PluginInfo. Two plugins with one name: the second is marked unavailable.
+        name -> PluginInfo.
     """
     folder = methods_dir or METHODS_DIR
-    infos = [load_file(p) for p in sorted(folder.glob("[!_]*.py"))]
+    infos = [(load_file(p), False) for p in sorted(folder.glob("[!_]*.py"))]
     for item in extra or []:
-        infos.append(load_file(Path(item)) if item.endswith(".py") else load_spec(item))
+        if item.endswith(".py") or "/" in item or Path(item).exists():
+            path = Path(item)
+            if not path.exists():
+                raise PluginError(f"--plugin {item!r}: no such file (give a plugin .py file "
+                                  "or an importable 'package.module:Class')")
+            if not path.is_file():
+                raise PluginError(f"--plugin {item!r} is a folder, not a plugin file: name "
+                                  "each plugin's .py file (e.g. --plugin my_methods/my_method.py)")
+            infos.append((load_file(path), True))
+        else:
+            infos.append((load_spec(item), True))
     out: dict[str, PluginInfo] = {}
-    for info in infos:
-        if info.name in out:
-            out[f"{info.name} ({info.source})"] = PluginInfo(
-                info.name, info.source, None,
-                f"duplicate method name {info.name!r} (also in {out[info.name].source})",
-                info.file_hash)
+    keys: dict[str, str] = {}  # name_key -> name in ``out``
+    for info, explicit in infos:
+        key = name_key(info.name)
+        if key in keys:
+            first = out[keys[key]]
+            same = "the same name" if first.name == info.name else (
+                f"a name that shares its results folder ({first.name!r} vs {info.name!r}: "
+                "equal ignoring case)")
+            why = (f"{info.source}: method name {info.name!r} clashes with {first.source}: "
+                   f"{same}; rename the class attribute 'name' of one of them")
+            if explicit:
+                raise PluginError(why)
+            out[f"{info.name} ({info.source})"] = PluginInfo(info.name, info.source, None,
+                                                             why, info.file_hash)
             continue
+        keys[key] = info.name
         out[info.name] = info
     return out
 

@@ -13,16 +13,29 @@ from typing import Any
 
 import pandas as pd
 
+from benchmark.atomicio import atomic_path
 from benchmark.datasets import DATASETS
 from benchmark.figures import StoredRun, task_figures
 from benchmark.report import aggregate, render_all
 from benchmark.report.common import order_methods
 from benchmark.report.render import TaskFigures
 from benchmark.run.plan import plan, task_unavailable_reason
-from benchmark.run.store import METRIC_COLUMNS, iter_manifests
+from benchmark.run.store import METRIC_COLUMNS, scan
 
 RUN_COLUMNS = ["run_id", "task_id", "method", "rep", "status", "error", "wall_time",
                "sim_steps", "vehicle_steps", "manifest_path", "command", "config_hash"]
+
+
+class ReportError(ValueError):
+    """A report or collect that would only write something empty or misleading (e.g. from
+    a results folder that does not exist); the message says what to do."""
+
+
+def _get(man: dict[str, Any] | None, key: str, kind: type | tuple[type, ...], default: Any) -> Any:
+    """``man[key]`` if it has type ``kind``, else ``default`` (a damaged manifest's fields
+    may be anything)."""
+    value = (man or {}).get(key, default)
+    return value if isinstance(value, kind) and not isinstance(value, bool) else default
 
 
 def collect(results: Path, profile: str | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -34,17 +47,26 @@ def collect(results: Path, profile: str | None = None) -> tuple[pd.DataFrame, pd
     """
     metric_frames = []
     runs: list[dict[str, Any]] = []
-    for folder, man in iter_manifests(results, profile):
+    for entry in scan(results, profile):
+        man, folder = entry.manifest, entry.folder
+        ok = entry.state == "ok"
+        # A damaged or stray entry is listed with what is wrong (status "damaged" or
+        # "stray"), never dropped and never a crash: `doctor` says how to repair it.
         runs.append({
-            "run_id": man.get("run_id", ""), "task_id": man.get("task_id", ""),
-            "method": man.get("method", ""), "rep": int(man.get("rep", 0)),
-            "status": man.get("status", "unknown"), "error": man.get("error", ""),
-            "wall_time": man.get("wall_time"), "sim_steps": man.get("sim_steps"),
-            "vehicle_steps": man.get("vehicle_steps_eval"),
-            "manifest_path": str(folder / "manifest.json"), "command": man.get("command", ""),
-            "config_hash": man.get("config_hash", ""), "profile": man.get("profile", ""),
+            "run_id": _get(man, "run_id", str, str(folder.relative_to(results))),
+            "task_id": _get(man, "task_id", str, ""),
+            "method": _get(man, "method", str, ""), "rep": _get(man, "rep", int, -1),
+            "status": _get(man, "status", str, "unknown") if ok else entry.state,
+            "error": _get(man, "error", str, "") if ok else entry.problem,
+            "wall_time": _get(man, "wall_time", (int, float), None),
+            "sim_steps": _get(man, "sim_steps", int, None),
+            "vehicle_steps": _get(man, "vehicle_steps_eval", int, None),
+            "manifest_path": str(folder / "manifest.json"),
+            "command": _get(man, "command", str, ""),
+            "config_hash": _get(man, "config_hash", str, ""),
+            "profile": _get(man, "profile", str, ""),
         })
-        if man.get("status") == "finished" and (folder / "metrics.parquet").is_file():
+        if ok and man is not None and man.get("status") == "finished":
             metric_frames.append(pd.read_parquet(folder / "metrics.parquet"))
     rows = (pd.concat(metric_frames, ignore_index=True) if metric_frames
             else pd.DataFrame(columns=METRIC_COLUMNS))
@@ -71,10 +93,15 @@ def drop_stale(rows: pd.DataFrame, runs: pd.DataFrame, results: Path, *, profile
         return rows, runs
     planned, _ = plan(registry, plugins, profile=profile, tasks=None, methods=known,
                       results=results)
-    current = {str(Path(p.spec.run_dir) / "manifest.json"): p.spec.config_hash for p in planned}
+    # Compared as resolved paths: the plan's run folders are absolute, a --results given
+    # relative makes the collected ones relative.
+    current = {str((Path(p.spec.run_dir) / "manifest.json").resolve()): p.spec.config_hash
+               for p in planned}
     runs = runs.copy()
-    stale = [bool(h) and mp in current and current[mp] != h
-             for mp, h in zip(runs["manifest_path"], runs["config_hash"], strict=True)]
+    stale = [bool(h) and st in ("finished", "failed", "timeout")
+             and str(Path(mp).resolve()) in current and current[str(Path(mp).resolve())] != h
+             for mp, h, st in zip(runs["manifest_path"], runs["config_hash"], runs["status"],
+                                  strict=True)]
     stale_ids = set(runs.loc[stale, "run_id"])
     runs.loc[stale, "error"] = ("stale: made by other code or settings than the current ones "
                                 "(python -m benchmark run reruns it)")
@@ -87,13 +114,14 @@ def drop_stale(rows: pd.DataFrame, runs: pd.DataFrame, results: Path, *, profile
 def export_csv(results: Path, out: Path, profile: str | None = None) -> Path:
     """Write the collected metric rows as one CSV."""
     rows, _ = collect(results, profile)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    rows.sort_values(METRIC_COLUMNS[:6]).to_csv(out, index=False)
+    with atomic_path(out) as tmp:
+        rows.sort_values(METRIC_COLUMNS[:6]).to_csv(tmp, index=False)
     return out
 
 
 def report(results: Path, out_dir: Path, *, profile: str, registry: Any, plugins: dict[str, Any],
-           figures: bool = True, include_stale: bool = False) -> list[Path]:
+           figures: bool = True, include_stale: bool = False,
+           allow_empty: bool = False) -> list[Path]:
     """Aggregate a profile's stored runs and render the LaTeX tables and the HTML site.
 
     Everything is read from the stored run folders (manifests, metrics, trajectories,
@@ -109,13 +137,27 @@ def report(results: Path, out_dir: Path, *, profile: str, registry: Any, plugins
         figures: Draw the task pages' figures (matplotlib, no SUMO needed).
         include_stale: Keep runs the current code would not reproduce in the tables
             (:func:`drop_stale`); by default they are listed as ``stale`` only.
+        allow_empty: Render even if ``results`` holds no run of ``profile`` (else that is
+            an error: an empty report would replace a good one, e.g. after a typo in
+            ``--results``).
 
     Returns:
         Written paths (see :func:`benchmark.report.render_all`).
+
+    Raises:
+        ReportError: if ``results`` does not exist or holds no run of ``profile`` (unless
+            ``allow_empty``).
     """
     import json
 
+    if not allow_empty:
+        if not Path(results).is_dir():
+            raise ReportError(f"results folder {results} does not exist; give the folder "
+                              "`run --results` wrote to (or --allow-empty for an empty report)")
     rows, runs = collect(results, profile)
+    if not allow_empty and not len(runs):
+        raise ReportError(f"{results} holds no run of profile {profile!r}; check --results "
+                          "and --profile (or pass --allow-empty for an empty report)")
     if not include_stale:
         rows, runs = drop_stale(rows, runs, results, profile=profile, registry=registry,
                                 plugins=plugins)

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from benchmark.atomicio import atomic_write
 from benchmark.demos import DemonstrationError, Demonstrations
 from benchmark.figures.plots import (
     CASE_STUDY_VEHICLES,
@@ -306,7 +307,7 @@ def ground_truth_figures(folder: Path) -> list[FigureRef]:
     folder.mkdir(parents=True, exist_ok=True)
     refs = []
     for name, key, title, caption, data in _ground_truth_svgs():
-        (folder / name).write_bytes(data)
+        atomic_write(folder / name, data)
         refs.append(FigureRef(key=key, title=title, caption=caption, path=name))
     return refs
 

@@ -47,6 +47,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from benchmark.atomicio import atomic_path
 from benchmark.reward import S0, TAU_H, V_MAX, desired, reward_from, safe_gap
 
 if TYPE_CHECKING:
@@ -113,6 +114,9 @@ STYLE: dict[RcKeyType, Any] = {
     "svg.image_inline": True,
     "svg.hashsalt": "learnsim-bench",
     "path.simplify": True,
+    # Labels are data (method names, task ids): drawn as the text they are, never parsed as
+    # mathtext, so a name like "$\\nosuchcmd{x}$" cannot make a figure fail to draw.
+    "text.parse_math": False,
 }
 
 Trajectory = Mapping[str, np.ndarray]
@@ -163,9 +167,8 @@ def new_figure(width: float, height: float) -> Figure:
 def save_svg(fig: Figure, path: Path) -> Path:
     """Save ``fig`` as deterministic SVG (no date, fixed hash salt) and return the path."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with style():
-        fig.savefig(path, format="svg", metadata={"Date": None})
+    with style(), atomic_path(path) as tmp:
+        fig.savefig(tmp, format="svg", metadata={"Date": None})
     return path
 
 

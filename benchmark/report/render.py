@@ -48,6 +48,7 @@ from typing import Any
 
 import pandas as pd
 
+from benchmark.atomicio import atomic_write
 from benchmark.report.aggregate import AGG_COLUMNS
 from benchmark.report.common import (
     CONTROL_ORDER,
@@ -108,11 +109,10 @@ def _check_columns(df: pd.DataFrame, required: Sequence[str], what: str) -> None
 
 
 def _write(path: Path, text: str) -> Path:
-    # newline="\n" so the bytes are the same on every OS (golden files compare bytes).
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", encoding="utf-8", newline="\n") as f:
-        f.write(text)
-    return path
+    # Atomic (a killed or failed render leaves the previous page whole), and UTF-8 bytes
+    # with "\n" line ends written as they are: the same on every OS (golden files compare
+    # bytes).
+    return atomic_write(path, text)
 
 
 def _safe_relative(path: str) -> bool:

@@ -33,6 +33,7 @@ import signal
 import sys
 import threading
 import time
+import traceback
 from dataclasses import dataclass
 from typing import Any
 
@@ -67,6 +68,8 @@ class Outcome:
         wall_time: Seconds from submission to the end, as the backend saw it.
         max_rss_mb: The worker's peak resident memory when the backend measured it (a
             worker killed for its time budget), else None.
+        exitcode: The local worker process's exit code (negative: the signal that ended
+            it; None where unknown, e.g. on Ray).
     """
 
     spec: RunSpec
@@ -75,6 +78,7 @@ class Outcome:
     status: str = "failed"
     wall_time: float | None = None
     max_rss_mb: float | None = None
+    exitcode: int | None = None
 
 
 class Backend(abc.ABC):
@@ -219,14 +223,34 @@ def _local_worker(spec: RunSpec, conn: Any, parent_pid: int) -> None:
     ``("manifest", manifest)``.
     """
     exit_with_parent(parent_pid)
+    code = 0
     try:
         conn.send(("started", None))
         manifest = execute(spec)
+        # The run is stored: nothing a plugin started may outlive it (a child process would
+        # hold memory and cores the next run counts on).
+        for pid in descendants(os.getpid()):
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
         conn.send(("manifest", manifest))
     except OSError:  # the runner is gone; the run is stored on disk regardless
         pass
+    except BaseException:  # execute() never raises; if it did, say what and exit non-zero
+        traceback.print_exc()
+        code = 1
     finally:
         conn.close()
+    # Exit now: a non-daemon thread a plugin left running would otherwise keep the process
+    # alive at interpreter shutdown (the runner would wait for it, then kill it). The
+    # manifest is on disk and sent; only the standard streams need flushing.
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
 
 
 def describe_exit(exitcode: int | None) -> str:
@@ -325,10 +349,11 @@ class LocalBackend(Backend):
             job.proc.join()
         elapsed = time.monotonic() - job.started
         if job.manifest is not None:
-            return Outcome(job.spec, job.manifest, wall_time=elapsed)
+            return Outcome(job.spec, job.manifest, wall_time=elapsed, exitcode=job.proc.exitcode)
         reason = (f"worker process died ({describe_exit(job.proc.exitcode)}) before the run "
                   f"could be recorded")
-        return Outcome(job.spec, None, reason=reason, wall_time=elapsed)
+        return Outcome(job.spec, None, reason=reason, wall_time=elapsed,
+                       exitcode=job.proc.exitcode)
 
     def _kill_overdue(self, job: _LocalJob) -> Outcome:
         rss = peak_rss_mb(job.proc.pid)  # measured while it is still alive

@@ -16,11 +16,12 @@ import json
 from pathlib import Path
 from typing import Any
 
+from benchmark.api import PluginError
 from benchmark.experts import expert_for
 from benchmark.plugins import get_plugin
 from benchmark.protocols import get_protocol
 from benchmark.run.spec import EVAL_VERSION, PlannedRun, RunSpec, SkippedCell, run_dir_for
-from benchmark.run.store import read_manifest
+from benchmark.run.store import check_run
 from benchmark.seeding import PURPOSE_DEMO, PURPOSE_EVAL, PURPOSE_TRAIN, derive_seed
 from benchmark.versioning import hash_files, module_closure
 
@@ -47,13 +48,46 @@ def run_code_hash(task: Any) -> str:
     return hash_files(files)
 
 
+def canonical(value: Any, where: str = "params") -> Any:
+    """``value`` as plain JSON data with one spelling per value, for hashing.
+
+    Mappings keep string keys (sorted when dumped), tuples become lists, and sets and
+    frozensets become lists sorted by their elements' canonical JSON: a set's iteration
+    order follows PYTHONHASHSEED, so hashing it as it iterates would give every process a
+    different configuration hash. Paths and enums hash by their text.
+
+    Raises:
+        PluginError: for a value of any other type (an object's ``str`` may hold a memory
+            address), naming where it is.
+    """
+    import enum
+
+    if value is None or isinstance(value, bool | int | str):
+        return value
+    if isinstance(value, float):
+        return value
+    if isinstance(value, dict):
+        return {str(k): canonical(v, f"{where}.{k}") for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [canonical(v, f"{where}[{i}]") for i, v in enumerate(value)]
+    if isinstance(value, set | frozenset):
+        items = [canonical(v, f"{where}{{}}") for v in value]
+        return sorted(items, key=lambda v: json.dumps(v, sort_keys=True))
+    if isinstance(value, Path | enum.Enum):
+        return str(value.value if isinstance(value, enum.Enum) else value)
+    raise PluginError(f"{where} is a {type(value).__name__}, which has no canonical form to "
+                      "hash; give parameters as numbers, strings, booleans, None, lists, "
+                      "tuples, sets or dicts of them")
+
+
 def config_hash(task: Any, profile: str, method: str, plugin_hash: str, params: dict[str, Any],
                 rep: int, seeds: dict[str, int]) -> str:
-    """Hash of everything that determines a run's result."""
+    """Hash of everything that determines a run's result (parameters by :func:`canonical`;
+    for plain data that is the JSON they always hashed as, so stored runs stay current)."""
     key = {"task": task.config_hash(), "profile": profile, "method": method,
-           "plugin": plugin_hash, "params": params, "rep": rep, "seeds": seeds,
+           "plugin": plugin_hash, "params": canonical(params), "rep": rep, "seeds": seeds,
            "eval": EVAL_VERSION, "code": run_code_hash(task)}
-    blob = json.dumps(key, sort_keys=True, default=str)
+    blob = json.dumps(key, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
@@ -81,6 +115,9 @@ def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[st
             jobs) a larger factor keeps "timeout" meaning "hung", not "slower". Results do
             not depend on it (runs are deterministic), so it is in no configuration hash.
     """
+    # Absolute: a run's folder must not depend on the working directory, which a plugin's
+    # fit may change (os.chdir) before the run is stored.
+    results = Path(results).absolute()
     selected = registry.select(tasks)
     if methods:
         infos = [get_plugin(m, plugins) for m in methods]
@@ -119,9 +156,12 @@ def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[st
                 spec = RunSpec(task.id, profile, cls.name, info.source, info.file_hash, rep,
                                seeds, params, h, str(rdir), str(registry.path),
                                float(prof.wall_time) * float(wall_time_scale), n_workers, cmd)
-                man = read_manifest(rdir)
-                if man is None:
+                stored = check_run(rdir, results) if rdir.exists() else None
+                man = None if stored is None else stored.manifest
+                if stored is None:
                     state = "todo"
+                elif stored.state != "ok" or man is None:
+                    state = "damaged"  # rerun: its files do not check out (store.check_run)
                 elif man.get("config_hash") != h:
                     state = "stale"
                 elif man.get("status") == "finished":

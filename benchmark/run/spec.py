@@ -58,7 +58,9 @@ class PlannedRun:
     """A grid cell with its cache state."""
 
     spec: RunSpec
-    state: str  # "cached", "todo", "retry" (previous attempt failed), "stale" (config changed)
+    #: "cached", "todo", "retry" (previous attempt failed), "stale" (config changed) or
+    #: "damaged" (its stored files do not check out: benchmark.run.store.check_run).
+    state: str
 
 
 @dataclass
@@ -71,8 +73,24 @@ class SkippedCell:
 
 
 def slug(text: str) -> str:
-    """File-system-safe name for a task id or method name."""
-    return "".join(c if c.isalnum() or c in "-._" else "_" for c in text.replace("/", "__"))
+    """File-system-safe folder name for a task id or method name; injective.
+
+    Letters, digits and ``-`` stay as they are (every task id and built-in method name is
+    made of them, so their folders read as the names), ``/`` becomes ``__``, and any other
+    character becomes ``_<hex code point>_`` (``My Method`` -> ``My_20_Method``,
+    ``My_Method`` -> ``My_5f_Method``, ``..`` -> ``_2e__2e_``). Decoding is unambiguous, so
+    two names never share a folder, and a slug never starts with a dot (no hidden folder)
+    and is never ``.`` or ``..``.
+    """
+    out = []
+    for c in text:
+        if c.isascii() and (c.isalnum() or c == "-"):
+            out.append(c)
+        elif c == "/":
+            out.append("__")
+        else:
+            out.append(f"_{ord(c):x}_")
+    return "".join(out)
 
 
 def run_dir_for(root: Path, profile: str, task_id: str, method: str, rep: int) -> Path:

@@ -7,12 +7,18 @@ several runners share one store, and iteration over what is stored.
 * **Locks**: a run's lock file is taken just before it starts and held until it is recorded;
   the kernel drops the lock of a runner that dies however it dies.
 * **Failures** never replace a finished result of the same configuration.
+* **Checked**: a run counts as finished only if its manifest parses as
+  :class:`ManifestSchema`, sits in the folder its fields name, and its ``metrics.parquet``
+  reads back with the row count and sha256 the manifest records (``metrics_file``). Anything
+  else is *damaged* (``run`` reruns it; ``collect``, ``report`` and ``doctor`` list it with
+  the reason) or *stray* (a manifest outside any run folder). :func:`scan` is that check.
 """
 
 from __future__ import annotations
 
 import errno
 import fcntl
+import hashlib
 import json
 import os
 import platform
@@ -20,35 +26,198 @@ import shutil
 import time
 import uuid
 from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import pandas as pd
+from pydantic import BaseModel, ConfigDict, Field, StrictInt, ValidationError
 
-from benchmark.run.spec import RunSpec
+from benchmark.run.spec import RunSpec, slug
 
 #: Columns of every run's metrics.parquet / metrics.csv.
 METRIC_COLUMNS = ["run_id", "task_id", "method", "rep", "seed", "metric", "value"]
+#: Statuses a stored run may have.
+STATUSES = ("finished", "failed", "timeout")
+
+
+class MetricsFile(BaseModel):
+    """What a manifest records of its ``metrics.parquet``, to check it reads back whole."""
+
+    model_config = ConfigDict(extra="forbid")
+    rows: StrictInt = Field(ge=0)
+    sha256: str = Field(min_length=64, max_length=64)
+
+
+class ManifestSchema(BaseModel):
+    """The fields every stored manifest must have, with their types (others are free).
+
+    Manifests written before ``metrics_file`` existed have none; their metrics file is then
+    only checked to read back with the expected columns.
+    """
+
+    model_config = ConfigDict(extra="allow")
+    run_id: str = Field(min_length=1)
+    task_id: str = Field(min_length=1)
+    profile: str = Field(min_length=1)
+    method: str = Field(min_length=1)
+    rep: StrictInt = Field(ge=0)
+    status: Literal["finished", "failed", "timeout"]
+    config_hash: str
+    metrics_file: MetricsFile | None = None
 
 
 def read_manifest(run_dir: Path) -> dict[str, Any] | None:
-    """The manifest of a stored run, or None if there is none (or it is unreadable)."""
+    """The manifest of a stored run, or None if there is none (or it is unreadable, or not
+    a JSON object)."""
     p = run_dir / "manifest.json"
     try:
-        return json.loads(p.read_text())
-    except (OSError, json.JSONDecodeError):
+        man = json.loads(p.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         return None
+    return man if isinstance(man, dict) else None
+
+
+@dataclass(frozen=True)
+class StoredRun:
+    """One entry of the results store, as :func:`scan` found it.
+
+    Attributes:
+        folder: The run folder (or, for a stray manifest, the folder that holds it).
+        manifest: The parsed manifest (None if it is missing or unreadable).
+        state: ``"ok"`` (intact), ``"damaged"`` (a run folder whose files do not check
+            out: ``run`` reruns it) or ``"stray"`` (a manifest outside any run folder).
+        problem: What is wrong, for people ("" when ok).
+    """
+
+    folder: Path
+    manifest: dict[str, Any] | None
+    state: str
+    problem: str = ""
+
+
+def file_sha256(path: Path) -> str:
+    """sha256 of a file's bytes, read in blocks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _metrics_problem(folder: Path, man: dict[str, Any]) -> str:
+    """Why a finished run's metrics file does not check out ("" if it does)."""
+    path = folder / "metrics.parquet"
+    if not path.is_file():
+        return "metrics.parquet is missing"
+    recorded = man.get("metrics_file")
+    if recorded is not None:
+        try:
+            digest = file_sha256(path)
+        except OSError as exc:
+            return f"metrics.parquet cannot be read ({exc})"
+        if digest != recorded["sha256"]:
+            return "metrics.parquet does not match the sha256 its manifest records"
+    try:
+        df = pd.read_parquet(path)
+    except Exception as exc:  # pyarrow's errors are many and untyped: any is damage
+        return f"metrics.parquet does not read back ({type(exc).__name__}: {exc})"
+    if list(df.columns) != METRIC_COLUMNS:
+        return f"metrics.parquet has columns {list(df.columns)}, not {METRIC_COLUMNS}"
+    if recorded is not None and len(df) != recorded["rows"]:
+        return f"metrics.parquet has {len(df)} rows, its manifest records {recorded['rows']}"
+    return ""
+
+
+def check_run(folder: Path, results: Path | None = None) -> StoredRun:
+    """Check one run folder: manifest schema, place in the store (the folder must be the
+    one the manifest's own fields name), metrics file.
+
+    Args:
+        folder: The run folder (``profile/task/method/repK``).
+        results: The store's root (unused: the place is checked from the folder's own last
+            four parts; kept so callers can say which store they mean).
+    """
+    p = folder / "manifest.json"
+    if not p.exists():
+        return StoredRun(folder, None, "damaged", "manifest.json is missing")
+    try:
+        raw = json.loads(p.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        return StoredRun(folder, None, "damaged", f"manifest.json is not valid JSON ({exc})")
+    if not isinstance(raw, dict):
+        return StoredRun(folder, None, "damaged",
+                         f"manifest.json holds a {type(raw).__name__}, not an object")
+    try:
+        ManifestSchema.model_validate(raw)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(x) for x in first["loc"]) or "(top)"
+        return StoredRun(folder, raw, "damaged",
+                         f"manifest.json field {where!r}: {first['msg']} "
+                         f"(got {first.get('input')!r})"[:300])
+    want = (raw["profile"], slug(raw["task_id"]), slug(raw["method"]), f"rep{raw['rep']}")
+    if folder.absolute().parts[-4:] != want:
+        return StoredRun(folder, raw, "damaged",
+                         f"manifest.json describes {raw['run_id']}, whose folder is "
+                         f"{'/'.join(want)}, not this one")
+    if raw["status"] == "finished":
+        problem = _metrics_problem(folder, raw)
+        if problem:
+            return StoredRun(folder, raw, "damaged", problem)
+    return StoredRun(folder, raw, "ok")
+
+
+def _is_run_folder(rel: tuple[str, ...]) -> bool:
+    """True for ``profile/task/method/repK`` (relative to the store's root)."""
+    return len(rel) == 4 and rel[3].startswith("rep") and rel[3][3:].isdigit()
+
+
+def scan(results: Path, profile: str | None = None) -> list[StoredRun]:
+    """Every entry of the store, checked (:func:`check_run`), in sorted order: each run
+    folder (``profile/task/method/repK``, with or without a manifest) and each stray
+    ``manifest.json`` elsewhere. Hidden entries (temporary and old folders, ``.doctor``)
+    are skipped."""
+    base = results / profile if profile else results
+    if not base.is_dir():
+        return []
+    out: list[StoredRun] = []
+    seen: set[Path] = set()
+    pattern = "*/*/rep*" if profile else "*/*/*/rep*"
+    for rep_dir in sorted(base.glob(pattern)):
+        rel = rep_dir.relative_to(results).parts
+        if (rep_dir.is_dir() and _is_run_folder(rel)
+                and not any(part.startswith(".") for part in rel)):
+            seen.add(rep_dir)
+            out.append(check_run(rep_dir, results))
+    for man_path in sorted(base.rglob("manifest.json")):
+        rel = man_path.relative_to(results).parts
+        if any(part.startswith(".") for part in rel) or man_path.parent in seen:
+            continue
+        out.append(StoredRun(man_path.parent, read_manifest(man_path.parent), "stray",
+                             "a manifest.json outside any run folder "
+                             "(profile/task/method/repK)"))
+    return sorted(out, key=lambda r: str(r.folder))
 
 
 def iter_manifests(results: Path, profile: str | None = None) -> Iterable[tuple[Path, dict[str, Any]]]:
-    """Every stored run (folder, manifest), in sorted order."""
-    base = results / profile if profile else results
-    for man_path in sorted(base.rglob("manifest.json")):
-        if any(part.startswith(".") for part in man_path.relative_to(results).parts):
-            continue  # temporary or old folders
-        man = read_manifest(man_path.parent)
-        if man is not None:
-            yield man_path.parent, man
+    """Every intact stored run (folder, manifest), in sorted order (:func:`scan`; damaged
+    and stray entries are left out: :func:`scan` lists them)."""
+    for run in scan(results, profile):
+        if run.state == "ok" and run.manifest is not None:
+            yield run.folder, run.manifest
+
+
+def intact_finished(run_dir: Path, config_hash: str | None = None) -> dict[str, Any] | None:
+    """The manifest of a finished run whose files check out (and whose configuration hash
+    is ``config_hash``, if given), else None."""
+    run = check_run(run_dir)
+    man = run.manifest
+    if run.state != "ok" or man is None or man.get("status") != "finished":
+        return None
+    if config_hash is not None and man.get("config_hash") != config_hash:
+        return None
+    return man
 
 
 def _json_safe(obj: Any) -> Any:
@@ -67,17 +236,21 @@ def write_json(path: Path, obj: Any) -> None:
                                allow_nan=False) + "\n")
 
 
-def write_metrics(folder: Path, rows: list[dict[str, Any]]) -> None:
-    """Write a run's metric rows (parquet and CSV) into ``folder``."""
+def write_metrics(folder: Path, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Write a run's metric rows (parquet and CSV) into ``folder``; returns what the
+    manifest records of them (``metrics_file``: row count and the parquet's sha256)."""
 
     df = pd.DataFrame(rows, columns=METRIC_COLUMNS)
     df.to_parquet(folder / "metrics.parquet", index=False)
     df.to_csv(folder / "metrics.csv", index=False)
+    return {"rows": len(df), "sha256": file_sha256(folder / "metrics.parquet")}
 
 
-def store_run(tmp: Path, final: Path, rows: list[dict[str, Any]], manifest: dict[str, Any]) -> None:
-    """Write metric rows and the manifest (last), then move the folder into place."""
-    write_metrics(tmp, rows)
+def store_run(tmp: Path, final: Path, rows: list[dict[str, Any]],
+              manifest: dict[str, Any]) -> None:
+    """Write metric rows (none for a failure record), then the manifest, with what it
+    records of them (``metrics_file``), then move the folder into place."""
+    manifest["metrics_file"] = write_metrics(tmp, rows)
     write_json(tmp / "manifest.json", manifest)
     for f in (tmp / "manifest.json", tmp / "metrics.parquet"):
         with open(f, "rb") as fh:
@@ -116,8 +289,8 @@ def record_failure(spec: RunSpec, manifest: dict[str, Any]) -> dict[str, Any]:
         OSError: if the record cannot be written (e.g. the disk is still full).
     """
     final = Path(spec.run_dir)
-    have = read_manifest(final)
-    if have and have.get("config_hash") == spec.config_hash and have.get("status") == "finished":
+    have = intact_finished(final, spec.config_hash)
+    if have is not None:
         return have
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = final.parent / f".{final.name}.tmp-{uuid.uuid4().hex[:8]}"

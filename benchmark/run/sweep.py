@@ -7,6 +7,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing as mp
 import os
+import platform
 import time
 from collections import deque
 from collections.abc import Callable
@@ -16,7 +17,15 @@ from typing import Any
 
 from benchmark.run.backends import Backend, LocalBackend, exit_with_parent
 from benchmark.run.spec import PlannedRun, RunSpec
-from benchmark.run.store import lock_path, manifest_bytes, read_manifest, record_crash, take_lock
+from benchmark.run.store import (
+    intact_finished,
+    lock_holder,
+    lock_path,
+    manifest_bytes,
+    read_manifest,
+    record_crash,
+    take_lock,
+)
 from benchmark.run.worker import prepare_task
 
 
@@ -31,6 +40,8 @@ class SweepResult:
             runner failed while this one waited for it).
         locked: Runs another runner held, left alone (only with ``wait_locked=False``).
         by_other: Runs another runner finished while this one waited for them.
+        not_started: Runs of ``failed`` that never reached a worker (their lock file could
+            not be created, the backend refused them, or a lock was never released).
     """
 
     finished: list[str] = field(default_factory=list)
@@ -38,6 +49,7 @@ class SweepResult:
     failed: list[tuple[str, str]] = field(default_factory=list)
     locked: list[str] = field(default_factory=list)
     by_other: list[str] = field(default_factory=list)
+    not_started: list[str] = field(default_factory=list)
 
 
 def prepare_tasks(specs: list[RunSpec], *, jobs: int = 1,
@@ -64,10 +76,40 @@ def prepare_tasks(specs: list[RunSpec], *, jobs: int = 1,
     return out
 
 
+#: Seconds a run's lock may be held by a runner that is stopped (SIGSTOP, ^Z) before this
+#: sweep gives up on it (a short ^Z and ``fg`` is not worth failing a run over).
+STOPPED_HOLDER_TIMEOUT = 60.0
+
+
+def holder_pid(run_dir: Path) -> int | None:
+    """The pid in a run's lock note, if the holder is on this host."""
+    note = lock_holder(run_dir).split()
+    if len(note) >= 4 and note[0] == "pid" and note[1].isdigit() and note[3] == platform.node():
+        return int(note[1])
+    return None
+
+
+def is_stopped(pid: int) -> bool:
+    """True if process ``pid`` is stopped (state T in /proc; False where unknown)."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            stat = fh.read()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[-1].split()[:1] in (["T"], ["t"])
+
+
+def lock_timeout_for(spec: RunSpec) -> float | None:
+    """Seconds to wait for a run another runner holds before giving up on it: twice the
+    run's wall-time cap plus ten minutes (its holder cannot legitimately need longer), or
+    None (wait for ever) for a run without a cap."""
+    return None if spec.wall_time <= 0 else 2.0 * spec.wall_time + 600.0
+
+
 def sweep(planned: list[PlannedRun], *, jobs: int = 1, force: bool = False,
           on_event: Callable[[str, PlannedRun, dict[str, Any] | None], None] | None = None,
           backend: Backend | None = None, wait_locked: bool = True, poll: float = 0.5,
-          prepare: bool = True) -> SweepResult:
+          prepare: bool = True, stopped_timeout: float = STOPPED_HOLDER_TIMEOUT) -> SweepResult:
     """Execute every non-cached run of a plan on a backend (a local process pool by default).
 
     Runs start seed by seed: repetition 0 of every cell before any repetition 1, so a sweep
@@ -94,6 +136,9 @@ def sweep(planned: list[PlannedRun], *, jobs: int = 1, force: bool = False,
         prepare: First build each task's data (scenario, demonstrations, a learned expert) once,
             in worker processes, so that no run spends its wall-time budget on shared data and
             no two runs build the same data at once.
+        stopped_timeout: Seconds to wait on a lock whose holder (on this host) is stopped
+            before failing that run with a message; any held lock is given up after
+            :func:`lock_timeout_for`.
     """
     if jobs < 1:
         raise ValueError(f"--jobs must be >= 1, got {jobs}")
@@ -121,7 +166,38 @@ def sweep(planned: list[PlannedRun], *, jobs: int = 1, force: bool = False,
     running: dict[str, tuple[PlannedRun, Any]] = {}
     # Runs another runner holds: run id -> (run, its manifest's bytes when first seen locked).
     waiting: dict[str, tuple[PlannedRun, bytes | None]] = {}
+    # Since when each waiting run has been locked, and since when its holder is stopped.
+    locked_since: dict[str, float] = {}
+    stopped_since: dict[str, float] = {}
     retry_at = 0.0
+
+    def give_up(pr: PlannedRun, why: str) -> None:
+        rid = pr.spec.run_id
+        waiting.pop(rid, None)
+        out.failed.append((rid, why))
+        out.not_started.append(rid)
+        emit("done", pr, {"status": "failed", "error": why, "stored": False})
+
+    def still_locked(pr: PlannedRun) -> None:
+        """Bookkeeping for a run another runner holds: wait, or give up on it."""
+        rid, rdir = pr.spec.run_id, Path(pr.spec.run_dir)
+        now = time.monotonic()
+        since = locked_since.setdefault(rid, now)
+        pid = holder_pid(rdir)
+        if pid is not None and is_stopped(pid):
+            first = stopped_since.setdefault(rid, now)
+            if now - first >= stopped_timeout:
+                give_up(pr, f"locked by pid {pid} ({lock_holder(rdir)}), which has been "
+                            f"stopped for {now - first:.0f} s: resume it (kill -CONT {pid}) "
+                            f"or end it (kill {pid}), then run this command again")
+                return
+        else:
+            stopped_since.pop(rid, None)
+        limit = lock_timeout_for(pr.spec)
+        if limit is not None and now - since >= limit:
+            give_up(pr, f"locked by another runner ({lock_holder(rdir)}) for {now - since:.0f} "
+                        f"s, longer than the run may take ({limit:.0f} s); if that runner is "
+                        "hung, end it, then run this command again")
 
     def start(pr: PlannedRun) -> None:
         rid, rdir = pr.spec.run_id, Path(pr.spec.run_dir)
@@ -131,12 +207,22 @@ def sweep(planned: list[PlannedRun], *, jobs: int = 1, force: bool = False,
             error = (f"cannot create the run's lock file {lock_path(rdir)}: "
                      f"{type(exc).__name__}: {exc}")
             out.failed.append((rid, error))
+            out.not_started.append(rid)
             emit("done", pr, {"status": "failed", "error": error, "stored": False})
             return
         if lock is None:
+            # Finished by its holder, who has not let go of the lock yet (still recording
+            # it, or stopped right after): that is the result, no need to wait for the lock.
+            done = None if force else intact_finished(rdir, pr.spec.config_hash)
+            if done is not None:
+                waiting.pop(rid, None)
+                out.by_other.append(rid)
+                emit("other", pr, done)
+                return
             if rid not in waiting:
                 waiting[rid] = (pr, manifest_bytes(rdir))
                 emit("locked", pr, None)
+            still_locked(pr)
             return
         seen = waiting.pop(rid, None)
         man = read_manifest(rdir) or {}  # {}: no readable manifest
@@ -150,7 +236,7 @@ def sweep(planned: list[PlannedRun], *, jobs: int = 1, force: bool = False,
                 out.failed.append((rid, f"{man.get('error', '')} (in another runner)"))
             emit("other", pr, man)
             return
-        if not force and same and man.get("status") == "finished":
+        if not force and intact_finished(rdir, pr.spec.config_hash) is not None:
             lock.close()
             out.cached.append(rid)
             emit("cached", pr, None)
@@ -163,6 +249,7 @@ def sweep(planned: list[PlannedRun], *, jobs: int = 1, force: bool = False,
                                         f"backend: {type(exc).__name__}: {exc}")
             lock.close()
             out.failed.append((rid, str(man.get("error", ""))))
+            out.not_started.append(rid)
             emit("done", pr, man)
             return
         running[rid] = (pr, lock)

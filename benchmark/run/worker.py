@@ -9,6 +9,7 @@ native code) and recorded as ``timeout``.
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import platform
@@ -169,9 +170,12 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         The manifest written (or, if even that failed, the one that could not be written,
         with the reason in ``error``).
     """
-    final = Path(spec.run_dir)
+    final = Path(spec.run_dir).absolute()
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = final.parent / f".{final.name}.tmp-{uuid.uuid4().hex[:8]}"
+    # A plugin may change the working directory in fit; it is put back before the run is
+    # stored, and every path here is absolute already.
+    cwd = os.getcwd()
     t_start = time.time()
     manifest: dict[str, Any] = {
         "run_id": spec.run_id, "config_hash": spec.config_hash, "task_id": spec.task_id,
@@ -212,7 +216,18 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         manifest.update({"status": "timeout", "error": f"{exc} ({spec.wall_time:g} s)",
                          "failed_in": progress.stage, "traceback": traceback.format_exc()})
     except BaseException as exc:  # recorded, never propagated: the sweep goes on
-        if is_disk_full(exc):
+        if isinstance(exc, MemoryError):
+            # The traceback's frames hold what filled memory: release them before anything
+            # else, so that formatting and storing the failure has memory to work with.
+            traceback.clear_frames(exc.__traceback__)
+            rows = []
+            gc.collect()
+            error = (f"MemoryError: out of memory in {progress.stage}"
+                     + (f" ({exc})" if str(exc) else "")
+                     + " (the process reached its memory limit: a smaller profile, fewer "
+                       "--jobs, or more memory)")
+            tb = "".join(traceback.format_exception(exc))
+        elif is_disk_full(exc):
             error, tb = disk_full_message(exc, final), traceback.format_exc()
         else:
             clear = _explain(exc, progress.stage, progress.scenario)
@@ -224,6 +239,10 @@ def execute(spec: RunSpec) -> dict[str, Any]:
     finally:
         if use_alarm:
             signal.signal(signal.SIGALRM, previous_handler)
+        try:
+            os.chdir(cwd)
+        except OSError:
+            pass
         if diag is not None:
             try:
                 diag.close()
@@ -238,7 +257,7 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         shutil.rmtree(tmp, ignore_errors=True)
         return record_failure_or_note(spec, manifest)
     try:
-        store_run(tmp, final, rows, manifest)
+        store_run(tmp, final, rows if manifest["status"] == "finished" else [], manifest)
     except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         error = (disk_full_message(exc, final) if is_disk_full(exc)
