@@ -255,12 +255,26 @@ def cmd_run(args: argparse.Namespace) -> int:
                          methods=args.methods, results=results, n_workers=workers,
                          extra_plugins=args.plugin, max_reps=max_reps, wall_time_scale=scale)
     if args.dry_run:
+        from benchmark.run.estimate import estimate, fmt_seconds, history, summary
+
+        # The cost model is fitted from every stored run here and in the repository's own
+        # results (benchmark.run.estimate).
+        past = history(dict.fromkeys([results, DEFAULT_RESULTS.absolute()]), reg)
+        todo = []
         for pr in runs:
-            print(f"{pr.state:7s} {pr.spec.run_id}   seeds={pr.spec.seeds}")
+            line = f"{pr.state:7s} {pr.spec.run_id}   seeds={pr.spec.seeds}"
+            if pr.state != "cached" or args.force:
+                est = estimate(pr.spec, reg.get(pr.spec.task_id), past)
+                todo.append(est)
+                cost = "?" if est.seconds is None else f"~{fmt_seconds(est.seconds)}"
+                line += f"   {cost} ({est.basis})"
+            print(line)
         for s in skipped:
             print(f"skip    {args.profile}/{s.task_id}/{s.method}: {s.reason}")
         print(f"\n{len(runs)} runs ({sum(p.state == 'cached' for p in runs)} cached), "
               f"{len(skipped)} cells skipped")
+        if todo:
+            print(summary(todo, jobs or 1))
         return 0
     removed = clean_orphans(results)
     if removed:

@@ -1,0 +1,161 @@
+"""What a sweep will cost before it runs: a wall-time estimate per planned run, fitted from
+the manifests of runs already stored (``run --dry-run`` prints it).
+
+The model is the simplest one the stored manifests support, stated so a reader can check it:
+a run's wall time is proportional to the simulation it drives, its simulator steps (the
+profile's training budget ``sim_steps`` plus the evaluation horizon) times the traffic load
+of its scenario (vehicles departing per simulated second within the horizon, read from the
+dataset's flow file). For each planned run the estimate is, by the first basis that exists:
+
+1. ``measured`` -- the median wall time of stored runs of the same method, task and profile;
+2. ``scaled`` -- the median over stored runs of the same method (same protocol and profile
+   first, then same profile, then any) of their wall time times the ratio of the two runs'
+   steps x load;
+3. ``no basis`` -- the method has never run here: nothing is guessed.
+
+Stored runs of any code version count (a stale run cost what it cost); failed runs do not
+(a failure ends early), timed-out ones do (they cost their cap). The estimate's error
+against a real sweep is recorded in NOTES.md.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import statistics
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from benchmark.run.store import read_manifest
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The predicted wall time of one planned run.
+
+    Attributes:
+        seconds: Predicted wall time (s), or None without a basis.
+        basis: ``measured``, ``scaled`` or ``no basis``, with the runs it rests on.
+    """
+
+    seconds: float | None
+    basis: str
+
+
+@dataclass(frozen=True)
+class _Past:
+    task_id: str
+    protocol: str
+    method: str
+    profile: str
+    wall_time: float
+    work: float  # steps x load of that run
+
+
+@functools.cache
+def departures(dataset: str, horizon: float) -> int:
+    """Vehicles of a dataset's flow that depart within ``horizon`` seconds (0 if unknown)."""
+    from benchmark.datasets import DATASETS
+
+    spec = DATASETS.get(dataset)
+    if spec is None or spec.simulator != "sumo":
+        return 0
+    try:
+        flows = json.loads(spec.flow_path.read_text())
+    except (OSError, ValueError):
+        return 0
+    n = 0
+    for f in flows:
+        start, end = float(f.get("startTime", 0)), float(f.get("endTime", 0))
+        step = max(float(f.get("interval", 1.0)), 1e-9)
+        if start > horizon:
+            continue
+        n += int((min(end, horizon) - start) // step) + 1
+    return n
+
+
+def work(task: Any, profile: str) -> float:
+    """Simulator steps x load of a run of ``task`` at ``profile`` (0 if the load is
+    unknown, e.g. the toy simulation or a recorded NGSIM flow)."""
+    prof = task.profile(profile)
+    steps = prof.sim_steps + prof.horizon / task.step_length
+    load = departures(task.dataset, float(prof.horizon)) / float(prof.horizon)
+    return steps * load
+
+
+def history(roots: Iterable[Path], registry: Any) -> list[_Past]:
+    """Finished and timed-out runs stored under ``roots`` whose task is in ``registry``."""
+    out: list[_Past] = []
+    seen: set[str] = set()
+    for root in roots:
+        if not Path(root).is_dir():
+            continue
+        for man_path in sorted(Path(root).glob("*/*/*/rep*/manifest.json")):
+            man = read_manifest(man_path.parent)
+            if not man or man.get("status") not in ("finished", "timeout"):
+                continue
+            key = f"{man.get('run_id')}:{man.get('config_hash')}"
+            wall = man.get("wall_time")
+            if key in seen or not isinstance(wall, int | float) or wall <= 0:
+                continue
+            seen.add(key)
+            try:
+                task = registry.get(str(man.get("task_id")))
+                w = work(task, str(man.get("profile")))
+            except Exception:  # a task or profile not in this registry: no basis from it
+                continue
+            out.append(_Past(task.id, task.protocol, str(man.get("method")),
+                             str(man.get("profile")), float(wall), w))
+    return out
+
+
+def estimate(spec: Any, task: Any, past: list[_Past]) -> Estimate:
+    """The estimate of one planned run (see the module docstring)."""
+    same = [p.wall_time for p in past if (p.task_id, p.method, p.profile)
+            == (spec.task_id, spec.method, spec.profile)]
+    if same:
+        return Estimate(statistics.median(same), f"measured ({len(same)} run"
+                        f"{'s' if len(same) > 1 else ''})")
+    target = work(task, spec.profile)
+    mine = [p for p in past if p.method == spec.method]
+    for tier, pool in (
+            ("this protocol and profile", [p for p in mine if p.profile == spec.profile
+                                           and p.protocol == task.protocol]),
+            ("this profile", [p for p in mine if p.profile == spec.profile]),
+            ("any profile", mine)):
+        pool = [p for p in pool if p.work > 0]
+        if pool and target > 0:
+            tasks = sorted({p.task_id for p in pool})
+            shown = ", ".join(tasks[:2]) + (" ..." if len(tasks) > 2 else "")
+            return Estimate(statistics.median(p.wall_time * target / p.work for p in pool),
+                            f"scaled ({len(pool)} runs on {shown}, {tier})")
+    return Estimate(None, "no basis")
+
+
+def fmt_seconds(seconds: float) -> str:
+    """``42 s``, ``12 min``, ``3.4 h``."""
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+def summary(estimates: list[Estimate], slots: int) -> str:
+    """Totals for the runs still to do: core-hours and hours at ``slots`` runs at once."""
+    known = [e.seconds for e in estimates if e.seconds is not None]
+    missing = sum(e.seconds is None for e in estimates)
+    total = sum(known)
+    # Runs are packed greedily onto ``slots`` workers, longest first (a lower bound on
+    # the sweep's span is the longest run).
+    lanes = [0.0] * max(slots, 1)
+    for s in sorted(known, reverse=True):
+        lanes[lanes.index(min(lanes))] += s
+    span = max(lanes) if known else 0.0
+    text = (f"estimated cost of the {len(estimates)} run(s) to do: {total / 3600:.2f} "
+            f"core-hours, about {fmt_seconds(span)} at {slots} run(s) at once")
+    if missing:
+        text += f"; {missing} run(s) have no basis (methods never run here) and are not counted"
+    return text

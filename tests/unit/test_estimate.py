@@ -1,0 +1,71 @@
+"""The cost estimate of ``run --dry-run`` (benchmark.run.estimate): its bases and its scaling,
+on constructed histories with a known answer."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+from benchmark.run.estimate import Estimate, _Past, departures, estimate, history, summary, work
+from benchmark.tasks import load_tasks
+
+REG = load_tasks()
+
+
+def _spec(task: str, method: str, profile: str = "paper") -> SimpleNamespace:
+    return SimpleNamespace(task_id=task, method=method, profile=profile)
+
+
+def _past(task: str, method: str, wall: float, profile: str = "paper") -> _Past:
+    t = REG.get(task)
+    return _Past(task, t.protocol, method, profile, wall, work(t, profile))
+
+
+def test_departures_count_the_flow_within_the_horizon() -> None:
+    # hz1: 1848 vehicles in the hour (datasets.py); none before t=0, all by 3600 s.
+    assert departures("hz1", 3600.0) == 1848
+    assert 0 < departures("hz1", 300.0) < 1848
+    assert departures("toy", 100.0) == 0  # not a SUMO flow: no load, no scaled basis
+
+
+def test_measured_beats_scaled_and_scaling_follows_steps_times_load() -> None:
+    past = [_past("hz3/trajectory-v1", "BC", 100.0), _past("hz3/trajectory-v1", "BC", 140.0)]
+    same = estimate(_spec("hz3/trajectory-v1", "BC"), REG.get("hz3/trajectory-v1"), past)
+    assert same == Estimate(120.0, "measured (2 runs)")
+    hz1 = REG.get("hz1/trajectory-v1")
+    other = estimate(_spec("hz1/trajectory-v1", "BC"), hz1, past)
+    ratio = work(hz1, "paper") / work(REG.get("hz3/trajectory-v1"), "paper")
+    assert other.seconds == pytest.approx(120.0 * ratio)
+    assert other.basis == "scaled (2 runs on hz3/trajectory-v1, this protocol and profile)"
+    # ci from paper runs: fewer steps at the same load.
+    ci = estimate(_spec("hz3/trajectory-v1", "BC", "ci"), REG.get("hz3/trajectory-v1"), past)
+    assert ci.seconds is not None and ci.seconds < 120.0 and "any profile" in ci.basis
+    assert estimate(_spec("hz3/trajectory-v1", "New"), REG.get("hz3/trajectory-v1"),
+                    past) == Estimate(None, "no basis")
+
+
+def test_summary_packs_runs_onto_slots() -> None:
+    ests = [Estimate(3600.0, "x"), Estimate(1800.0, "x"), Estimate(1800.0, "x"),
+            Estimate(None, "no basis")]
+    text = summary(ests, 2)
+    assert "2.00 core-hours" in text and "about 60 min at 2 run(s) at once" in text
+    assert "1 run(s) have no basis" in text
+
+
+def test_history_reads_finished_and_timed_out_manifests(tmp_path: Path) -> None:
+    def put(method: str, status: str, wall: float) -> None:
+        folder = tmp_path / "paper" / "hz3__trajectory-v1" / method / "rep0"
+        folder.mkdir(parents=True)
+        (folder / "manifest.json").write_text(json.dumps({
+            "run_id": f"paper/hz3/trajectory-v1/{method}/rep0", "config_hash": "h",
+            "task_id": "hz3/trajectory-v1", "profile": "paper", "method": method,
+            "status": status, "wall_time": wall}))
+
+    put("BC", "finished", 100.0)
+    put("MA-GAIL", "timeout", 900.0)
+    put("PS-AIRL", "failed", 5.0)  # a failure ends early: no basis for the cost
+    got = {p.method: p.wall_time for p in history([tmp_path, tmp_path], REG)}
+    assert got == {"BC": 100.0, "MA-GAIL": 900.0}
