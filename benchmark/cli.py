@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import sys
 import textwrap
 import time
@@ -177,20 +178,22 @@ class UsageError(ValueError):
     """A command-line value is invalid; the message names the option and the value."""
 
 
-def _count(value: str | None, option: str) -> int | None:
-    """A whole number >= 1 given as text (None stays None: the option's default applies).
+def _count(value: str | None, option: str, *, zero: bool = False) -> int | None:
+    """A whole number >= 1 (>= 0 with ``zero``) given as text (None stays None: the
+    option's default applies).
 
     argparse's ``type=int`` would reject 'abc' with a different message than 0 or -1; parsing
     here gives one message for every bad value.
     """
     if value is None:
         return None
+    least = 0 if zero else 1
     try:
         n = int(value, 10)
     except ValueError:
-        raise UsageError(f"{option} must be a whole number >= 1, got {value!r}") from None
-    if n < 1:
-        raise UsageError(f"{option} must be a whole number >= 1, got {n}")
+        raise UsageError(f"{option} must be a whole number >= {least}, got {value!r}") from None
+    if n < least:
+        raise UsageError(f"{option} must be a whole number >= {least}, got {n}")
     return n
 
 
@@ -234,6 +237,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         jobs = _count(args.jobs, "--jobs")
         workers = _count(args.workers, "--workers") or 1
         max_reps = _count(args.reps, "--reps")
+        only_rep = None if args.rep is None else _count(args.rep, "--rep", zero=True)
         grace = _seconds(args.kill_grace, "--kill-grace")
         scale = _factor(args.wall_time_scale, "--wall-time-scale")
     except UsageError as exc:
@@ -253,7 +257,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         return 2
     runs, skipped = plan(reg, plugins, profile=args.profile, tasks=args.tasks,
                          methods=args.methods, results=results, n_workers=workers,
-                         extra_plugins=args.plugin, max_reps=max_reps, wall_time_scale=scale)
+                         extra_plugins=args.plugin, max_reps=max_reps, wall_time_scale=scale,
+                         only_rep=only_rep, tasks_file=args.tasks_file,
+                         sweep_command=shlex.join(["python", "-m", "benchmark", *sys.argv[1:]]))
     if args.dry_run:
         from benchmark.run.estimate import estimate, fmt_seconds, history, summary
 
@@ -521,6 +527,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--reps", default=None, metavar="N",
                    help="only the first N repetitions of each task (default: all the profile's "
                         "seeds); a later run without it reuses them and adds the rest")
+    s.add_argument("--rep", default=None, metavar="K",
+                   help="only repetition K of each task (0-based; what a manifest's reproduce "
+                        "command uses)")
     s.add_argument("--force", action="store_true", help="re-run finished runs too")
     s.add_argument("--dry-run", action="store_true", help="print the grid and what is cached, run nothing")
     s.add_argument("--report", action="store_true", help="render the report afterwards")

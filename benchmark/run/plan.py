@@ -91,10 +91,28 @@ def config_hash(task: Any, profile: str, method: str, plugin_hash: str, params: 
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
+def reproduce_command(profile: str, task_id: str, method: str, rep: int, results: Path,
+                      tasks_file: str | None, plugins: list[str]) -> str:
+    """The command that reruns exactly one run, from the repository root: its task file,
+    plugins, results folder and repetition, with ``--force`` (the run itself is cached)."""
+    import shlex
+
+    head = ["python", "-m", "benchmark"]
+    if tasks_file:
+        head += ["--tasks-file", str(Path(tasks_file).absolute())]
+    args = ["run", "--profile", profile, "--tasks", task_id, "--methods", method,
+            "--rep", str(rep), "--results", str(results), "--force"]
+    for p in plugins:
+        args += ["--plugin", str(Path(p).absolute()) if p.endswith(".py") else p]
+    return shlex.join(head + args)
+
+
 def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[str] | None,
          methods: list[str] | None, results: Path, n_workers: int = 1,
          extra_plugins: list[str] | None = None,
          max_reps: int | None = None,
+         only_rep: int | None = None, tasks_file: str | None = None,
+         sweep_command: str = "",
          wall_time_scale: float = 1.0) -> tuple[list[PlannedRun], list[SkippedCell]]:
     """Expand the grid and mark what is cached.
 
@@ -107,6 +125,11 @@ def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[st
         results: Results root.
         n_workers: Processes a method may use inside a run.
         extra_plugins: External plugin specs (recorded in the reproduce command).
+        only_rep: Plan only repetition ``only_rep`` of each task (None: as ``max_reps``
+            says); how a manifest's reproduce command names its one run.
+        tasks_file: The ``--tasks-file`` given (recorded in the reproduce command; None:
+            the repository's tasks.yaml).
+        sweep_command: The command line of the sweep, recorded in each manifest.
         max_reps: Plan only repetitions ``0 .. max_reps - 1`` of each task (None: all the
             profile's seeds). Seeds do not depend on it, so a later full plan reuses these
             runs and adds the rest.
@@ -142,7 +165,10 @@ def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[st
                 skipped.append(SkippedCell(task.id, cls.name, unsupported))
                 continue
             params = dataclasses.asdict(cls.make_params(profile=profile))
-            for rep in range(prof.seeds if max_reps is None else min(prof.seeds, max_reps)):
+            reps = range(prof.seeds if max_reps is None else min(prof.seeds, max_reps))
+            if only_rep is not None:
+                reps = range(only_rep, only_rep + 1) if only_rep < prof.seeds else range(0)
+            for rep in reps:
                 seeds = {
                     "demo": derive_seed(registry.base_seed, PURPOSE_DEMO, task.id, 0),
                     "train": derive_seed(registry.base_seed, PURPOSE_TRAIN, task.id, rep),
@@ -150,12 +176,12 @@ def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[st
                 }
                 h = config_hash(task, profile, cls.name, info.file_hash, params, rep, seeds)
                 rdir = run_dir_for(results, profile, task.id, cls.name, rep)
-                cmd = (f"python -m benchmark run --profile {profile} --tasks '{task.id}' "
-                       f"--methods '{cls.name}'"
-                       + "".join(f" --plugin '{p}'" for p in (extra_plugins or [])))
+                cmd = reproduce_command(profile, task.id, cls.name, rep, results,
+                                        tasks_file, extra_plugins or [])
                 spec = RunSpec(task.id, profile, cls.name, info.source, info.file_hash, rep,
                                seeds, params, h, str(rdir), str(registry.path),
-                               float(prof.wall_time) * float(wall_time_scale), n_workers, cmd)
+                               float(prof.wall_time) * float(wall_time_scale), n_workers, cmd,
+                               sweep_command)
                 stored = check_run(rdir, results) if rdir.exists() else None
                 man = None if stored is None else stored.manifest
                 if stored is None:

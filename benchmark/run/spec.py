@@ -29,7 +29,10 @@ class RunSpec:
         tasks_path: The tasks.yaml the task came from.
         wall_time: Budget in seconds (0: unlimited).
         n_workers: Processes the method may use inside the run.
-        command: The command that reproduces this run.
+        command: The command that reruns exactly this run (its repetition, task file,
+            results folder and plugins, with ``--force``).
+        sweep_command: The command line of the sweep that planned it ("" if not from the
+            command line).
     """
 
     task_id: str
@@ -46,6 +49,7 @@ class RunSpec:
     wall_time: float
     n_workers: int
     command: str
+    sweep_command: str = ""
 
     @property
     def run_id(self) -> str:

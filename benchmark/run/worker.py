@@ -71,6 +71,22 @@ def _versions() -> dict[str, str]:
     return out
 
 
+#: Environment variables that can change a run's numbers or speed, recorded in its manifest.
+RECORDED_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                "NUMEXPR_NUM_THREADS", "PYTHONHASHSEED", "LEARNSIM_CACHE",
+                "LEARNSIM_NGSIM_CSV", "LEARNSIM_PROTOCOL_PATH", "LEARNSIM_EXPERT_PATH",
+                "LEARNSIM_WALL_TIME_SCALE", "SUMO_HOME", "CUDA_VISIBLE_DEVICES")
+
+
+def _environment() -> dict[str, Any]:
+    """The recorded environment variables (unset ones as None), the CPU count and the cache
+    root, so a manifest says under which settings its numbers were made."""
+    from benchmark.scenario import CACHE_ROOT
+
+    return {"variables": {k: os.environ.get(k) for k in RECORDED_ENV},
+            "cpu_count": os.cpu_count(), "cache_root": str(CACHE_ROOT)}
+
+
 def git_commit() -> str:
     """The repository's HEAD commit (with ``+dirty`` if uncommitted changes), or "unknown"."""
     # GIT_OPTIONAL_LOCKS=0: `git status` must never take the index lock, or a worker killed
@@ -85,6 +101,17 @@ def git_commit() -> str:
         return (head or "unknown") + ("+dirty" if dirty.strip() else "")
     except Exception:
         return "unknown"
+
+
+def _cache_relative(source: Any) -> Any:
+    """A demonstrations source below the cache root as ``cache:<relative path>`` (the
+    content is addressed by its sha256 beside it; absolute temporary paths do not last)."""
+    from benchmark.scenario import CACHE_ROOT
+
+    try:
+        return f"cache:{Path(str(source)).resolve().relative_to(CACHE_ROOT.resolve())}"
+    except (ValueError, OSError):
+        return source
 
 
 def _alarm(signum: int, frame: Any) -> None:
@@ -182,7 +209,9 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         "profile": spec.profile, "method": spec.method, "rep": spec.rep, "seeds": spec.seeds,
         "params": spec.params, "plugin": {"source": spec.plugin_source, "sha256": spec.plugin_hash},
         "git_commit": git_commit(), "versions": _versions(), "host": platform.node(),
-        "platform": platform.platform(), "command": spec.command, "eval_version": EVAL_VERSION,
+        "platform": platform.platform(), "command": spec.command,
+        "sweep_command": spec.sweep_command, "environment": _environment(),
+        "eval_version": EVAL_VERSION,
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t_start)),
         "worker_pid": os.getpid(),
         # The cap this run had (the profile's wall_time times --wall-time-scale).
@@ -292,7 +321,7 @@ def _run(spec: RunSpec, tmp: Path, manifest: dict[str, Any], diag: Any,
     progress.stage = "demonstrations"
     expert = expert_for(task)
     demos = expert.demonstrations(task, prof.horizon, spec.seeds["demo"], scenario=scenario)
-    manifest["demonstrations"] = {"rows": demos.n_rows, "source": demos.source,
+    manifest["demonstrations"] = {"rows": demos.n_rows, "source": _cache_relative(demos.source),
                                   "sha256": demos.meta.get("arrays_sha256")}
     expert_policy = None
     built = expert.policy(task, prof.horizon, spec.seeds["demo"], scenario=scenario)
@@ -317,6 +346,7 @@ def _run(spec: RunSpec, tmp: Path, manifest: dict[str, Any], diag: Any,
 
     torch.manual_seed(spec.seeds["train"])
     torch.set_num_threads(1)
+    manifest["environment"]["torch_threads"] = torch.get_num_threads()
     t0 = time.perf_counter()
     method.fit(ctx)
     fit_time = time.perf_counter() - t0
