@@ -172,6 +172,17 @@ def make_backend(name: str, *, jobs: int | None = None, address: str | None = No
 # ---------------------------------------------------------------------------------------------
 
 
+def kill_descendants() -> None:
+    """SIGKILL every process this one started, recursively: called when a run is stored, so
+    nothing a plugin started outlives it (a child would hold memory and cores the next run
+    counts on)."""
+    for pid in descendants(os.getpid()):
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
+
+
 def _kill_tree(pid: int) -> None:
     """SIGKILL a process and everything it started (SUMO tools, a method's own pool)."""
     # Collect before killing: once the worker dies its children are re-parented and lost.
@@ -227,13 +238,7 @@ def _local_worker(spec: RunSpec, conn: Any, parent_pid: int) -> None:
     try:
         conn.send(("started", None))
         manifest = execute(spec)
-        # The run is stored: nothing a plugin started may outlive it (a child process would
-        # hold memory and cores the next run counts on).
-        for pid in descendants(os.getpid()):
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except OSError:
-                pass
+        kill_descendants()
         conn.send(("manifest", manifest))
     except OSError:  # the runner is gone; the run is stored on disk regardless
         pass
@@ -426,8 +431,11 @@ def import_ray() -> Any:
 
 
 def _ray_execute(spec: RunSpec) -> dict[str, Any]:
-    """The body of a Ray task: the same ``execute`` the local workers call."""
-    return execute(spec)
+    """The body of a Ray task: the same ``execute`` the local workers call, and the same
+    end: no process the plugin started outlives its run."""
+    manifest = execute(spec)
+    kill_descendants()
+    return manifest
 
 
 @dataclass
