@@ -17,6 +17,7 @@ from benchmark.atomicio import atomic_path
 from benchmark.datasets import DATASETS
 from benchmark.figures import StoredRun, task_figures
 from benchmark.report import aggregate, render_all
+from benchmark.report.aggregate import seed_values
 from benchmark.report.common import order_methods
 from benchmark.report.render import TaskFigures
 from benchmark.run.plan import plan, task_unavailable_reason
@@ -219,6 +220,6 @@ def report(results: Path, out_dir: Path, *, profile: str, registry: Any, plugins
             return TaskFigures(notes=(f"Figures could not be drawn: {type(exc).__name__}: "
                                       f"{exc}",))
 
-    return render_all(agg, runs, methods_meta, tasks_meta, out_dir,
+    return render_all(agg, runs, methods_meta, tasks_meta, out_dir, values=seed_values(rows),
                       title=f"LearnSim Bench leaderboard ({profile} profile)",
                       figures=make_figures if figures else None)

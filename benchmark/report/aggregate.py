@@ -161,3 +161,19 @@ def aggregate(
         "mean": float, "std": float, "ci_low": float, "ci_high": float,
     })
     return out.sort_values(_GROUP_KEYS, kind="mergesort").reset_index(drop=True)
+
+
+def seed_values(rows: pd.DataFrame) -> dict[tuple[str, str, str], dict[int, float]]:
+    """Per-seed results for paired comparisons: ``(task, method, metric) -> {evaluation seed:
+    value}`` (finite values only). Every method of a task shares the evaluation seeds, so two
+    methods' dicts pair up by key (``benchmark.report.paired``)."""
+    out: dict[tuple[str, str, str], dict[int, float]] = {}
+    if not len(rows):
+        return out
+    data = rows.loc[np.isfinite(rows["value"].astype(float)), ["task_id", "method", "metric",
+                                                                "seed", "value"]]
+    for r in data.itertuples(index=False):
+        out.setdefault((str(r.task_id), str(r.method), str(r.metric)), {})[int(r.seed)] = \
+            float(r.value)
+    return out
+

@@ -665,6 +665,7 @@ def _build_site(
     ci: float,
     page_slugs: Mapping[str, str],
     figures: Mapping[str, TaskFigures],
+    values: Mapping[tuple[str, str, str], Mapping[int, float]] | None = None,
 ) -> SiteView:
     task_ids = _site_tasks(stats, runs, tasks_meta)
     methods = order_methods(
@@ -674,11 +675,11 @@ def _build_site(
     # Links to the task pages are known before the pages are built, so the comparisons (which
     # the pages link to) can be built first.
     hrefs = {t: _task_href(page_slugs[t]) for t in task_ids}
-    comparisons = build_comparisons(stats, methods_meta, tasks_meta, hrefs, "ceiling")
+    comparisons = build_comparisons(stats, methods_meta, tasks_meta, hrefs, "ceiling", values)
     # The paper's comparison is always shown (it prints the published numbers even where
     # ours are missing); the direct-control one only where it has a number of ours.
     direct = tuple(c for c in build_comparisons(stats, methods_meta, tasks_meta, hrefs,
-                                                "direct") if c.measured)
+                                                "direct", values) if c.measured)
     tasks = tuple(
         _build_task_view(t, page_slugs[t], stats, runs, methods_meta, tasks_meta,
                          method_slugs, link_prefix, figures.get(t, TaskFigures()),

@@ -160,6 +160,7 @@ def render_all(
     link_prefix: str = "",
     ci: float = 0.95,
     figures: FigureMaker | None = None,
+    values: Mapping[tuple[str, str, str], Mapping[int, float]] | None = None,
 ) -> list[Path]:
     """Write the paper's Tables 1-3 (LaTeX), the paper comparison and the HTML site.
 
@@ -195,6 +196,9 @@ def render_all(
         figures: Optional :data:`FigureMaker` called once per task, in page order, with the
             folder ``out_dir/tasks/<task>/`` beside the task's page; the figures it returns
             are embedded in that page.
+        values: Per-seed results (:func:`benchmark.report.aggregate.seed_values`), which
+            the paper claims' paired tests need; without them every claim is "not
+            measured".
 
     Returns:
         The written paths, in order: the LaTeX results tables that were rendered (per paper
@@ -247,7 +251,7 @@ def render_all(
 
     site = _build_site(stats, runs, methods_meta, tasks_meta, title=title,
                        generated_at=generated_at, link_prefix=link_prefix, ci=ci,
-                       page_slugs=page_slugs, figures=task_figures)
+                       page_slugs=page_slugs, figures=task_figures, values=values)
 
     compare_template = tex_env.get_template("paper_compare.tex.j2")
     direct_of = {c.number: c for c in site.direct_comparisons}

@@ -35,8 +35,6 @@ from helpers import TESTS
 from benchmark.paper import PAPER_TABLES, TABLE1_IMPROVEMENT  # noqa: E402
 from benchmark.report import aggregate, latex_escape, render_all  # noqa: E402
 from benchmark.report.aggregate import AGG_COLUMNS  # noqa: E402
-from benchmark.report.common import Stat  # noqa: E402
-from benchmark.report.compare import judge  # noqa: E402
 from benchmark.report.render import FigureRef, TaskFigures, format_value  # noqa: E402
 
 GOLDEN_DIR = TESTS / "golden"
@@ -199,6 +197,18 @@ GOLDEN_AGG = agg_frame([
 ])
 
 
+def golden_values(agg: pd.DataFrame = GOLDEN_AGG) -> dict[tuple[str, str, str], dict[int, float]]:
+    """Per-seed values consistent with a hand-written aggregate (the paired claims need
+    them): seeds ``1000 + rep``, evenly spaced around the mean with the aggregate's sample
+    std (three seeds: ``mean - std, mean, mean + std``), so their mean and std are exact."""
+    out: dict[tuple[str, str, str], dict[int, float]] = {}
+    for t, m, x, n, mean, std, *_ in agg.itertuples(index=False):
+        z = np.arange(n) - (n - 1) / 2
+        offsets = z * (std / z.std(ddof=1)) if n > 1 else z
+        out[(t, m, x)] = {1000 + i: float(mean + o) for i, o in enumerate(offsets)}
+    return out
+
+
 def runs_frame() -> pd.DataFrame:
     """Run metadata matching GOLDEN_AGG, plus failed runs (BC on HZ-1 failed both reps)."""
     rows = []
@@ -231,9 +241,11 @@ def render(out: Path, **kwargs: Any) -> dict[str, bytes]:
     in it by POSIX path relative to ``out`` (listing and all)."""
     args: dict[str, Any] = {
         "agg": GOLDEN_AGG, "runs": runs_frame(), "methods_meta": METHODS_META,
-        "tasks_meta": TASKS_META, "out_dir": out,
+        "tasks_meta": TASKS_META, "out_dir": out, "values": golden_values(),
     }
     args.update(kwargs)
+    if "agg" in kwargs and "values" not in kwargs:  # per-seed values that match the aggregate
+        args["values"] = golden_values(kwargs["agg"])
     render_all(**args)
     return {p.relative_to(out).as_posix(): p.read_bytes()
             for p in sorted(Path(out).rglob("*")) if p.is_file()}
@@ -454,7 +466,8 @@ def test_render_is_byte_identical(tmp_path: Path) -> None:
 
 
 def test_render_all_returns_written_paths_in_order(tmp_path: Path) -> None:
-    paths = render_all(GOLDEN_AGG, runs_frame(), METHODS_META, TASKS_META, tmp_path)
+    paths = render_all(GOLDEN_AGG, runs_frame(), METHODS_META, TASKS_META, tmp_path,
+                       values=golden_values())
     names = [p.relative_to(tmp_path).as_posix() for p in paths]
     assert names[:9] == [
         "table1_trajectory.tex", "table2_reward_recovery.tex", "table3_dynamics_transfer.tex",
@@ -599,28 +612,6 @@ def test_paper_bold_is_the_best_non_expert_value() -> None:
                 assert (d, best, metric) in table.bold, (table.number, d, metric)
 
 
-def _stat(mean: float, lo: float, hi: float, n: int = 3) -> Stat:
-    return Stat(n, mean, 1.0, lo, hi)
-
-
-@pytest.mark.parametrize(("better", "worse", "direction", "verdict"), [
-    (_stat(1.0, 0.9, 1.1), _stat(2.0, 1.9, 2.1), "min", ("holds", "")),
-    (_stat(2.0, 1.9, 2.1), _stat(1.0, 0.9, 1.1), "min", ("reversed", "")),
-    (_stat(1.0, 0.9, 1.5), _stat(1.4, 1.3, 1.6), "min", ("inconclusive", "intervals overlap")),
-    # Touching intervals overlap.
-    (_stat(1.0, 0.9, 1.3), _stat(1.4, 1.3, 1.6), "min", ("inconclusive", "intervals overlap")),
-    (_stat(-0.1, -0.12, -0.08), _stat(-0.3, -0.32, -0.28), "max", ("holds", "")),
-    (_stat(-0.3, -0.32, -0.28), _stat(-0.1, -0.12, -0.08), "max", ("reversed", "")),
-    (_stat(1.0, 1.0, 1.0, n=1), _stat(2.0, 2.0, 2.0, n=1), "min",
-     ("inconclusive", "fewer than 2 seeds")),
-    (None, _stat(2.0, 1.9, 2.1), "min", ("not measured", "")),
-    (_stat(float("nan"), 0.0, 0.0), _stat(2.0, 1.9, 2.1), "min", ("not measured", "")),
-])
-def test_judge(better: Stat | None, worse: Stat | None, direction: str,
-               verdict: tuple[str, str]) -> None:
-    assert judge(better, worse, direction) == verdict
-
-
 def _claims(files: dict[str, bytes]) -> list[str]:
     return [ln for ln in files["paper_claims.txt"].decode().splitlines()
             if ln.startswith("Table ")]
@@ -629,27 +620,71 @@ def _claims(files: dict[str, bytes]) -> list[str]:
 def test_claim_lines(tmp_path: Path) -> None:
     claims = _claims(render(tmp_path))
     assert len(claims) == 30 + 40 + 40
-    assert ("Table 1: PS-AIRL < CFM-RS on HZ-1 Pos: paper yes (120.9 vs 173.0); ours: holds "
-            "(120.9 [117.5, 124.2] n=3 vs 173.0 [168.0, 179.1] n=3)") in claims
+    # Three paired seeds: even a win on every seed is p = 1/8, so the claim cannot hold; the
+    # line says how many seeds it would need (Holm over the table's 2 measured claims).
+    assert ("Table 1: PS-AIRL < CFM-RS on HZ-1 Pos: paper yes (120.9 vs 173.0); ours: "
+            "inconclusive (paired diff 52.1 [49.7, 54.4], p better/worse 0.125/1 (Holm "
+            "0.25/1), P(better)=1.00, n=3; PS-AIRL 120.9 vs CFM-RS 173.0; needs >= 6 seeds; "
+            "safety: PS-AIRL 0 collisions; CFM-RS 1 collisions)") in claims
     assert ("Table 1: PS-AIRL < CFM-RS on HZ-1 Speed: paper yes (4.5 vs 5.3); ours: "
-            "inconclusive, intervals overlap (4.51 [4.41, 4.63] n=3 vs 4.51 [4.30, 4.70] n=3)"
+            "inconclusive (paired diff 0.00 [-0.10, 0.10], p better/worse 0.75/0.75 (Holm "
+            "0.75/1), P(better)=0.50, n=3; PS-AIRL 4.51 vs CFM-RS 4.51; no difference "
+            "observed; safety: PS-AIRL 0 collisions; CFM-RS 1 collisions)"
             ) in claims
     assert ("Table 1: PS-AIRL < CFM-TS on HZ-1 Pos: paper yes (120.9 vs 188.3); ours: "
             "not measured (no result for CFM-TS)") in claims
-    # Paper order, not row order: on HZ-2, CFM-TS (147.0) beats CFM-RS (153.0).
-    assert ("Table 1: CFM-TS < CFM-RS on HZ-2 Pos: paper yes (147.0 vs 153.0); ours: "
-            "not measured (no task for HZ-2 in paper Table 1)") in claims
+    # Paper order, not row order: on HZ-2, CFM-TS (147.0) beats CFM-RS (153.0); an ordering
+    # among baselines is information, not a claim.
+    assert ("Table 1: [information] CFM-TS < CFM-RS on HZ-2 Pos: paper yes (147.0 vs 153.0); "
+            "ours: not measured (no task for HZ-2 in paper Table 1)") in claims
     assert ("Table 1: PS-AIRL < CFM-RS on LA Pos: paper yes (681.5 vs 1280.9); ours: "
             "not measured (la-trajectory is not available)") in claims
-    # Higher is better for rewards; Expert is the paper's upper bound.
-    assert ("Table 2: PS-AIRL > BC on HZ-1 Reward: paper yes (-0.173 vs -0.345); ours: holds "
-            "(-0.173 [-0.185, -0.161] n=3 vs -0.345 [-0.366, -0.325] n=3)") in claims
-    assert ("Table 2: Expert > PS-AIRL on HZ-1 Reward: paper yes (-0.060 vs -0.173); ours: "
-            "holds (0.000 [-0.001, 0.000] n=3 vs -0.173 [-0.185, -0.161] n=3)") in claims
+    # Higher is better for rewards; the Expert is the bound, never a claim.
+    assert ("Table 2: PS-AIRL > BC on HZ-1 Reward: paper yes (-0.173 vs -0.345); ours: "
+            "inconclusive (paired diff 0.172 [0.164, 0.180], p better/worse 0.125/1 (Holm "
+            "0.125/1), P(better)=1.00, n=3; PS-AIRL -0.173 vs BC -0.345; needs >= 5 seeds)"
+            ) in claims
+    assert any(c.startswith("Table 2: [information] Expert > PS-AIRL on HZ-1 Reward") for c in claims)
     # Our BC stands for the paper's directly transferred BC (D).
     assert ("Table 3: PS-AIRL > BC (D) on HZ-1 Reward: paper yes (-0.384 vs -0.406); ours: "
-            "inconclusive, intervals overlap (-0.384 [-0.410, -0.360] n=3 vs "
-            "-0.406 [-0.440, -0.370] n=3)") in claims
+            "inconclusive (paired diff 0.022 [0.012, 0.032], p better/worse 0.125/1 (Holm "
+            "0.125/1), P(better)=1.00, n=3; PS-AIRL -0.384 vs BC (D) -0.406; needs >= 5 seeds)"
+            ) in claims
+
+
+def test_six_seeds_decide_claims_both_ways_and_label_unsafe_wins(tmp_path: Path) -> None:
+    rows = [
+        ("PS-AIRL", "rmse_position", 12.1, 1.0), ("CFM-RS", "rmse_position", 8.3, 0.5),
+        ("PS-AIRL", "rmse_speed", 1.0, 0.1), ("CFM-RS", "rmse_speed", 2.0, 0.1),
+        ("PS-AIRL", "red_light_violations", 620.0, 10.0),
+        ("CFM-RS", "red_light_violations", 0.0, 0.0),
+    ]
+
+    def agg_of(n: int) -> pd.DataFrame:
+        return agg_frame([("hz1-trajectory", m, x, n, v, sd, v - sd, v + sd)
+                          for m, x, v, sd in rows]
+                         # The sanity task has no paper table: its PS-AIRL never counts.
+                         + [("hz1-sanity", "PS-AIRL", "rmse_position", n, 1.0, 0.1, 0.9, 1.1)])
+
+    runs = pd.DataFrame(columns=["run_id", "task_id", "method", "rep", "status"])
+    files = render(tmp_path / "6", agg=agg_of(6), runs=runs)
+    claims = _claims(files)
+    # Six seeds, all one way: exact p = 1/64 each, Holm over the table's 2 measured claims
+    # 2/64 = 0.031 < 0.05: the position claim is reversed and the speed claim holds.
+    pos = [c for c in claims if "PS-AIRL < CFM-RS on HZ-1 Pos" in c][0]
+    assert "ours: reversed (paired diff -3.8 [" in pos
+    assert "p better/worse 1/0.0156 (Holm 1/0.0312)" in pos and "P(better)=0.00, n=6" in pos
+    speed = [c for c in claims if "PS-AIRL < CFM-RS on HZ-1 Speed" in c][0]
+    # A win bought with red lights is labelled as such.
+    assert "ours: holds, won with 620 red lights (paired diff 1.00 [" in speed
+    assert "safety: PS-AIRL 620 red lights; CFM-RS 0 red lights" in speed
+    counts = files["paper_claims.txt"].decode()
+    assert "## Table 1 (tab:Exp1): 1 holds, 1 reversed, 0 inconclusive, 18 not measured" in counts
+    # Five seeds: 1/32 each, 2/32 = 0.0625 after Holm: neither decides, and each says so.
+    claims5 = _claims(render(tmp_path / "5", agg=agg_of(5), runs=runs))
+    pos5 = [c for c in claims5 if "PS-AIRL < CFM-RS on HZ-1 Pos" in c][0]
+    assert "ours: inconclusive (" in pos5 and "(Holm 1/0.0625)" in pos5
+    assert "the observed difference is the other way" in pos5
 
 
 def test_single_seed_cells_print_no_deviation(tmp_path: Path) -> None:
@@ -712,21 +747,6 @@ def test_reward_protocol_pages_say_why_vehicle_steps_are_missing(tmp_path: Path)
     assert "100 veh-steps/s" in trajectory  # 1000 vehicle-steps over 10 s of wall time
 
 
-def test_claim_reversed_and_only_paper_tasks_count(tmp_path: Path) -> None:
-    agg = agg_frame([
-        ("hz1-trajectory", "PS-AIRL", "rmse_position", 3, 12.1, 1.0, 10.2, 14.0),
-        ("hz1-trajectory", "CFM-RS", "rmse_position", 3, 8.3, 0.5, 7.9, 8.8),
-        # The sanity task has no paper table: its (much better) PS-AIRL never counts.
-        ("hz1-sanity", "PS-AIRL", "rmse_position", 3, 1.0, 0.1, 0.9, 1.1),
-    ])
-    runs = pd.DataFrame(columns=["run_id", "task_id", "method", "rep", "status"])
-    claims = _claims(render(tmp_path, agg=agg, runs=runs))
-    assert ("Table 1: PS-AIRL < CFM-RS on HZ-1 Pos: paper yes (120.9 vs 173.0); ours: "
-            "reversed (12.1 [10.2, 14.0] n=3 vs 8.3 [7.9, 8.8] n=3)") in claims
-    counts = render(tmp_path, agg=agg, runs=runs)["paper_claims.txt"].decode()
-    assert "## Table 1 (tab:Exp1): 0 holds, 1 reversed, 0 inconclusive, 29 not measured" in counts
-
-
 def test_comparison_tables(tmp_path: Path) -> None:
     files = render(tmp_path)
     tex = files["paper_vs_ours_table1.tex"].decode()
@@ -741,10 +761,12 @@ def test_comparison_tables(tmp_path: Path) -> None:
     html = files["paper.html"].decode()
     assert 'id="paper-table-1"' in html and 'id="paper-table-3"' in html
     assert '<a href="tasks/hz1-trajectory.html">HZ-1</a>' in html
-    assert '<span class="verdict holds">holds</span> PS-AIRL &lt; CFM-RS on HZ-1 Pos' in html
+    assert ('<span class="verdict inconclusive">inconclusive</span> PS-AIRL &lt; CFM-RS on '
+            'HZ-1 Pos') in html
     index = files["index.html"].decode()
-    assert ('<a href="paper.html#paper-table-1">Table 1: trajectory simulation</a>: 1 holds, '
-            '0 reversed, 1 inconclusive, 28 not measured.') in index
+    assert ('<a href="paper.html#paper-table-1">Table 1: trajectory simulation</a>: 0 holds, '
+            '0 reversed, 2 inconclusive, 18 not measured (paired tests, Holm-corrected over 2 '
+            'measured claims); 10 other orderings as information.') in index
 
 
 def test_improvement_row_from_our_means(tmp_path: Path) -> None:
@@ -1019,8 +1041,9 @@ def test_ceiling_and_direct_tasks_of_one_table_make_two_files(tmp_path: Path) ->
     assert r"\label{tab:learnsim-paper-vs-ours-1-direct}" in compare_direct
     assert "paper_vs_ours_table2_direct.tex" not in files  # no direct task of Table 2 has data
     claims = files["paper_claims.txt"].decode()
-    assert ("Table 1: PS-AIRL < CFM-RS on HZ-1 Pos: paper yes (120.9 vs 173.0); ours: holds "
-            "(11.0 [10.0, 12.0] n=3 vs 22.0 [21.0, 23.0] n=3)") in claims
+    line = [c for c in claims.splitlines()
+            if c.startswith("Table 1: PS-AIRL < CFM-RS on HZ-1 Pos: paper yes (120.9 vs 173.0)")]
+    assert len(line) == 1 and "; PS-AIRL 11.0 vs CFM-RS 22.0; " in line[0]  # the ceiling task
     assert "333.0" not in claims
     paper = files["paper.html"].decode()
     assert paper.index('id="paper-table-3"') < paper.index('id="paper-direct"') \
@@ -1086,8 +1109,9 @@ def test_direct_results_never_become_the_paper_table(tmp_path: Path) -> None:
     compare = files["paper_vs_ours_table1.tex"].decode()
     assert "333.0" not in compare and "444.0" not in compare
     assert r"HZ-1 & Pos & 173.0 & -- & 188.3 & -- & \textbf{120.9} & -- " in compare
-    assert "## Table 1 (tab:Exp1): 0 holds, 0 reversed, 0 inconclusive, 30 not measured" in \
-        files["paper_claims.txt"].decode()
+    assert ("## Table 1 (tab:Exp1): 0 holds, 0 reversed, 0 inconclusive, 20 not measured "
+            "(paired tests, Holm-corrected over 0 measured claims); 10 other orderings as "
+            "information") in files["paper_claims.txt"].decode()
     assert "444.0" in files["paper_vs_ours_table1_direct.tex"].decode()
 
 
