@@ -12,14 +12,19 @@
     nox -s perf                   speed benchmarks (env step vs SUMO's; PS-AIRL vs the env)
     nox -s lint                   ruff + mypy (benchmark/, configured in pyproject.toml)
 
-Sessions share one virtualenv per session name and reuse it, so a second call installs
-nothing. torch is pinned to 2.13.0, the CPU build that lies on this project's machines.
+The sessions that need the project with SUMO (tests, regression, lint, benchmark, tables,
+perf) share one virtualenv, ``.nox/dev``, installed once and reinstalled only when
+pyproject.toml changes: CI runs lint, tests and regression without installing the 1 GB of
+dependencies three times. ``quick`` keeps its own venv, without SUMO. torch is pinned to
+2.13.0, the CPU build that lies on this project's machines.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
+import sys
 import tomllib
 from pathlib import Path
 
@@ -30,18 +35,39 @@ nox.options.sessions = ["tests"]
 nox.options.default_venv_backend = "venv"
 
 
-def _install(session: nox.Session, extras: str = "dev") -> None:
-    # torch first, pinned: a bare `torch` requirement could pull a multi-GB CUDA build.
-    session.install("torch==2.13.0")
-    session.install("-e", f".[{extras}]")
+#: The virtualenv the SUMO sessions share (see the module docstring).
+DEV_VENV = Path(".nox") / "dev"
+#: What goes into it besides the project: the linters, so lint needs no venv of its own.
+DEV_EXTRAS = ("ruff>=0.5", "mypy>=2.4", "types-PyYAML")
 
 
-@nox.session
+def _dev(session: nox.Session) -> tuple[str, dict[str, str]]:
+    """The shared venv's python (created and installed if missing or out of date) and the
+    environment that activates it (its bin first on PATH, as nox's own venvs are)."""
+    py = DEV_VENV / "bin" / "python"
+    stamp = DEV_VENV / ".installed"
+    want = hashlib.sha256(Path("pyproject.toml").read_bytes()
+                          + repr(DEV_EXTRAS).encode()).hexdigest()
+    if not py.exists():
+        session.run(sys.executable, "-m", "venv", str(DEV_VENV), external=True)
+    if not stamp.is_file() or stamp.read_text().strip() != want:
+        # torch first, pinned: a bare `torch` requirement could pull a multi-GB CUDA build.
+        session.run(str(py), "-m", "pip", "install", "-q", "torch==2.13.0", external=True)
+        session.run(str(py), "-m", "pip", "install", "-q", "-e", ".[dev]", *DEV_EXTRAS,
+                    external=True)
+        stamp.write_text(want + "\n")
+    env = {"VIRTUAL_ENV": str(DEV_VENV.absolute()),
+           "PATH": f"{(DEV_VENV / 'bin').absolute()}{os.pathsep}{os.environ.get('PATH', '')}"}
+    return str(py), env
+
+
+@nox.session(venv_backend="none")
 def tests(session: nox.Session) -> None:
     """The full test suite (unit, contract, SUMO integration, regression)."""
-    _install(session)
+    py, env = _dev(session)
     # pytest exits 5 when it collected no test: nox treats every non-zero exit as a failure.
-    session.run("python", "-m", "pytest", "-q", "-p", "no:cacheprovider", *session.posargs)
+    session.run(py, "-m", "pytest", "-q", "-p", "no:cacheprovider", *session.posargs,
+                env=env, external=True)
 
 
 #: The simulator's distributions (pyproject pins them): `quick` installs everything else.
@@ -89,49 +115,49 @@ def quick(session: nox.Session) -> None:
                 *(session.posargs or QUICK_TESTS))
 
 
-@nox.session
+@nox.session(venv_backend="none")
 def benchmark(session: nox.Session) -> None:
     """Run a profile and render reports/ (default: the ci profile on the trajectory tasks of
     both control tracks; the report shows the ceiling-control group, the paper's, first)."""
-    _install(session)
+    py, env = _dev(session)
     jobs = str(min(2, os.cpu_count() or 1))
     args = session.posargs or ["--profile", "ci", "--tasks", "*/trajectory-v1", "*/trajectory-v0",
                                "--jobs", jobs]
-    session.run("python", "-m", "benchmark", "run", *args, "--report")
+    session.run(py, "-m", "benchmark", "run", *args, "--report", env=env, external=True)
 
 
-@nox.session
+@nox.session(venv_backend="none")
 def tables(session: nox.Session) -> None:
     """Re-render every report from stored results (no training, no simulation)."""
-    _install(session)
+    py, env = _dev(session)
     for profile in session.posargs or ["smoke", "ci", "paper"]:
         if os.path.isdir(os.path.join("results", profile)):
-            session.run("python", "-m", "benchmark", "report", "--profile", profile,
-                        "--out", f"reports/{profile}")
+            session.run(py, "-m", "benchmark", "report", "--profile", profile,
+                        "--out", f"reports/{profile}", env=env, external=True)
 
 
-@nox.session
+@nox.session(venv_backend="none")
 def regression(session: nox.Session) -> None:
     """Run the ci profile and compare with the reference results committed in the repo."""
-    _install(session)
-    session.run("python", "-m", "benchmark.regression", *session.posargs)
+    py, env = _dev(session)
+    session.run(py, "-m", "benchmark.regression", *session.posargs, env=env, external=True)
 
 
-@nox.session
+@nox.session(venv_backend="none")
 def perf(session: nox.Session) -> None:
     """Speed benchmarks, each a ratio against a baseline measured in the same run: the
     controlled env step vs SUMO's own step on gd, then PS-AIRL training vs the env floor."""
-    _install(session)
-    session.run("python", "scripts/bench_env_step.py", *session.posargs)
-    session.run("python", "scripts/bench_learner.py")
+    py, env = _dev(session)
+    session.run(py, "scripts/bench_env_step.py", *session.posargs, env=env, external=True)
+    session.run(py, "scripts/bench_learner.py", env=env, external=True)
 
 
-@nox.session
+@nox.session(venv_backend="none")
 def lint(session: nox.Session) -> None:
     """Static checks: ruff, then mypy over benchmark/ ([tool.mypy] in pyproject.toml)."""
     # The project and its dependencies, so that mypy reads the typed ones (numpy, torch,
     # pydantic, matplotlib, ...); pandas stays untyped on purpose (no pandas-stubs).
-    _install(session)
-    session.install("ruff>=0.5", "mypy>=2.4", "types-PyYAML")
-    session.run("ruff", "check", "benchmark", "methods", "tests", "scripts", "noxfile.py")
-    session.run("python", "-m", "mypy", "benchmark")
+    py, env = _dev(session)
+    session.run(py, "-m", "ruff", "check", "benchmark", "methods", "tests", "scripts",
+                "noxfile.py", env=env, external=True)
+    session.run(py, "-m", "mypy", "benchmark", env=env, external=True)
