@@ -143,6 +143,8 @@ def cmd_demos(args: argparse.Namespace) -> int:
     from benchmark.seeding import PURPOSE_DEMO, derive_seed
 
     reg = _registry(args)
+    if args.verify:
+        return _verify_demos(args, reg)
     for task in reg.select(args.tasks):
         prof = task.profile(args.profile)
         seed = args.seed if args.seed is not None else derive_seed(reg.base_seed, PURPOSE_DEMO, task.id, 0)
@@ -153,6 +155,44 @@ def cmd_demos(args: argparse.Namespace) -> int:
             Demonstrations.load(Path(d.source)).save(out)
             print(f"  copied to {out}")
     return 0
+
+
+def _verify_demos(args: argparse.Namespace, reg: Any) -> int:
+    """``demos --verify``: record each task's demonstrations afresh (in a temporary cache,
+    never the shared one) and compare their sha256 with the one every stored run of that
+    task and profile recorded. Exit 1 on any mismatch."""
+    import tempfile
+
+    from benchmark.experts import demonstrations_for
+    from benchmark.run.paths import DEFAULT_RESULTS
+    from benchmark.run.store import iter_manifests
+    from benchmark.seeding import PURPOSE_DEMO, derive_seed
+
+    results = Path(args.results or DEFAULT_RESULTS)
+    recorded: dict[str, set[str]] = {}
+    for _folder, man in iter_manifests(results, args.profile):
+        sha = (man.get("demonstrations") or {}).get("sha256")
+        if sha:
+            recorded.setdefault(str(man.get("task_id")), set()).add(str(sha))
+    bad = 0
+    for task in reg.select(args.tasks):
+        prof = task.profile(args.profile)
+        seed = derive_seed(reg.base_seed, PURPOSE_DEMO, task.id, 0)
+        with tempfile.TemporaryDirectory(prefix="learnsim-verify-") as tmp:
+            d = demonstrations_for(task, prof.horizon, seed, cache=Path(tmp))
+            got = str(d.meta.get("arrays_sha256"))
+        want = recorded.get(task.id, set())
+        if not want:
+            print(f"{task.id}: recorded {d.n_rows} rows afresh, sha256 {got}; no stored "
+                  f"{args.profile} run in {results} records one to compare with")
+        elif want == {got}:
+            print(f"{task.id}: verified: {d.n_rows} rows recorded afresh match the sha256 "
+                  f"{got} the stored {args.profile} runs record")
+        else:
+            bad += 1
+            print(f"{task.id}: MISMATCH: recorded afresh {got}; stored runs record "
+                  f"{', '.join(sorted(want))}")
+    return 1 if bad else 0
 
 
 def _progress(total: int) -> Any:
@@ -488,6 +528,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--profile", default="smoke", help="profile whose horizon to use (default: smoke)")
     s.add_argument("--seed", type=int, default=None, help="override the derived demonstration seed")
     s.add_argument("--out", default=None, help="also copy the demonstration folders here")
+    s.add_argument("--verify", action="store_true",
+                   help="record the demonstrations afresh (a temporary cache) and check their "
+                        "sha256 against what the stored runs of that profile recorded (exit 1 "
+                        "on a mismatch)")
+    s.add_argument("--results", default=None,
+                   help="results folder whose manifests --verify compares with (default: results/)")
     s.set_defaults(func=cmd_demos)
 
     s = sub.add_parser("run", help="run the grid tasks x methods x seeds (resumable)",
