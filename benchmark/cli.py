@@ -334,6 +334,18 @@ def cmd_run(args: argparse.Namespace) -> int:
           f"with {how}; results in {results}", flush=True)
     prog, tid = _progress(len(runs))
     t0 = time.time()
+    # The live status line: finished / running / failed / left and an ETA from the cost
+    # estimate of the runs to do (benchmark.run.estimate).
+    from benchmark.run.estimate import SweepClock, estimate, history
+
+    past = history(dict.fromkeys([results, DEFAULT_RESULTS.absolute()]), reg)
+    to_do = [pr for pr in runs if pr.state != "cached" or args.force]
+    clock = SweepClock({pr.spec.run_id: estimate(pr.spec, reg.get(pr.spec.task_id), past).seconds
+                        for pr in to_do}, backend.slots if backend else 1)
+
+    def status() -> None:
+        if prog:
+            prog.update(tid, description=clock.line())
 
     def say(line: str) -> None:
         if prog:
@@ -343,7 +355,10 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     def on_event(event: str, pr: Any, man: dict[str, Any] | None) -> None:
         rid = pr.spec.run_id
-        if event == "cached":
+        if event == "start":
+            clock.start(rid)
+            status()
+        elif event == "cached":
             if prog:
                 prog.advance(tid)
         elif event == "locked":
@@ -369,7 +384,10 @@ def cmd_run(args: argparse.Namespace) -> int:
                 stage = f" in {man['failed_in']}" if man.get("failed_in") else ""
                 line = (f"  {st:7s} {rid}{stage}: {man.get('error', '')}"
                         f"{_manifest_hint(pr, man)}")
-            say(line)
+            if rid in clock.estimates:
+                clock.finish(rid, st == "finished")
+            status()
+            say(line if prog else f"{line}\n    [{clock.line()}]")
             if prog:
                 prog.advance(tid)
 

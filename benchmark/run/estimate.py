@@ -159,3 +159,58 @@ def summary(estimates: list[Estimate], slots: int) -> str:
     if missing:
         text += f"; {missing} run(s) have no basis (methods never run here) and are not counted"
     return text
+
+
+class SweepClock:
+    """A sweep's live status: finished / running / failed / left, elapsed, and an ETA from
+    the estimates of the runs not done yet (their remaining estimated seconds over the
+    slots; a running run counts the part of its estimate not yet spent).
+
+    Args:
+        estimates: Run id -> estimated seconds (None: no basis) of every run to do.
+        slots: Runs at once.
+    """
+
+    def __init__(self, estimates: dict[str, float | None], slots: int) -> None:
+        import time
+
+        self._time = time.monotonic
+        self.estimates = estimates
+        self.slots = max(int(slots), 1)
+        self.started: dict[str, float] = {}
+        self.done: set[str] = set()
+        self.failed = 0
+        self.t0 = self._time()
+
+    def start(self, run_id: str) -> None:
+        """A run started."""
+        self.started[run_id] = self._time()
+
+    def finish(self, run_id: str, ok: bool) -> None:
+        """A run ended (finished, or failed / timed out)."""
+        self.started.pop(run_id, None)
+        self.done.add(run_id)
+        self.failed += 0 if ok else 1
+
+    def eta(self) -> float | None:
+        """Seconds until the sweep ends, by the estimates (None if no run left has one)."""
+        now = self._time()
+        left = 0.0
+        known = False
+        for rid, est in self.estimates.items():
+            if rid in self.done or est is None:
+                continue
+            known = True
+            spent = now - self.started[rid] if rid in self.started else 0.0
+            left += max(est - spent, 0.0)
+        return left / self.slots if known else None
+
+    def line(self) -> str:
+        """``3 finished, 1 running, 0 failed, 11 left, 12 min elapsed, ETA ~40 min``."""
+        n_left = sum(r not in self.done and r not in self.started for r in self.estimates)
+        eta = self.eta()
+        return (f"{len(self.done) - self.failed} finished, {len(self.started)} running, "
+                f"{self.failed} failed, {n_left} left, "
+                f"{fmt_seconds(self._time() - self.t0)} elapsed"
+                + ("" if eta is None else f", ETA ~{fmt_seconds(eta)}"))
+

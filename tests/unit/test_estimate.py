@@ -69,3 +69,22 @@ def test_history_reads_finished_and_timed_out_manifests(tmp_path: Path) -> None:
     put("PS-AIRL", "failed", 5.0)  # a failure ends early: no basis for the cost
     got = {p.method: p.wall_time for p in history([tmp_path, tmp_path], REG)}
     assert got == {"BC": 100.0, "MA-GAIL": 900.0}
+
+
+def test_sweep_clock_counts_and_estimates_what_is_left() -> None:
+    from benchmark.run.estimate import SweepClock
+
+    now = [0.0]
+    clock = SweepClock({"a": 600.0, "b": 600.0, "c": None, "d": 1200.0}, slots=2)
+    clock._time = lambda: now[0]  # a fake clock: the test must not race the real one
+    clock.t0 = 0.0
+    assert clock.eta() == (600 + 600 + 1200) / 2
+    clock.start("a")
+    clock.start("b")
+    now[0] = 300.0
+    assert clock.eta() == (300 + 300 + 1200) / 2  # half of each running estimate spent
+    clock.finish("a", ok=True)
+    clock.finish("b", ok=False)
+    assert clock.line() == "1 finished, 0 running, 1 failed, 2 left, 5 min elapsed, ETA ~10 min"
+    clock.finish("d", ok=True)
+    assert clock.eta() is None  # only "c" is left, and it has no basis
