@@ -40,6 +40,8 @@ TINY = ["tiny/trajectory-v0", "tiny/krauss-sanity-v0"]
 REFERENCE = ["Expert", "CFM-default"]
 #: Wall-time budget of tiny/krauss-sanity-v0 in the timeout test's tasks.yaml copy (s).
 TINY_WALL_TIME = 5
+#: How long Test-Sleepy sleeps in fit (tests/plugins_for_tests/sleepy.py).
+SLEEPY_SECONDS = 120.0
 #: Bookkeeping metrics that differ between otherwise identical runs.
 NONDETERMINISTIC_METRICS = {"wall_time"}
 
@@ -219,6 +221,19 @@ FAULTY = {"raise_in_fit.py": "Test-RaiseInFit", "nan_actions.py": "Test-NaNActio
           "out_of_range_actions.py": "Test-OutOfRange", "sleepy.py": "Test-Sleepy"}
 
 
+def _calibrated_cap(results: Path) -> int:
+    """The Test-Sleepy run's wall-time cap, measured on this machine as busy as it is now:
+    twice what a whole Expert run of the same task takes here (worker start, setup, a 30 s
+    episode, store), and at least TINY_WALL_TIME. The cap must let setup finish, so that
+    the timeout lands inside fit's sleep; on a loaded machine a fixed 5 s did not."""
+    runs, _ = plan(load_tasks(), discover(), profile=PROFILE, tasks=[TINY[1]],
+                   methods=["Expert"], results=results)
+    res = sweep(runs, jobs=1)
+    assert res.finished == [runs[0].spec.run_id], res.failed
+    wall = float(read_manifest(Path(runs[0].spec.run_dir))["wall_time"])
+    return max(TINY_WALL_TIME, math.ceil(2 * wall))
+
+
 @pytest.fixture(scope="module")
 def faulty_sweep(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     """One sweep with failing plugins first and a healthy run after them, in this order:
@@ -230,9 +245,10 @@ def faulty_sweep(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     base = tmp_path_factory.mktemp("faulty")
     folder = base / "plugins"
     paths = [copy_plugin(f, folder) for f in FAULTY]
-    tasks_path = tasks_copy(base, wall_time=TINY_WALL_TIME)
+    cap = _calibrated_cap(base / "calibration")
+    tasks_path = tasks_copy(base, wall_time=cap)
     reg = load_tasks(tasks_path)
-    assert reg.get(TINY[1]).profile(PROFILE).wall_time == TINY_WALL_TIME
+    assert reg.get(TINY[1]).profile(PROFILE).wall_time == cap
     assert reg.get(TINY[0]).profile(PROFILE).wall_time == 60
     plugins = discover(extra=[str(p) for p in paths])
     results = base / "results"
@@ -242,13 +258,13 @@ def faulty_sweep(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
                 methods=["Test-RaiseInFit", "Test-NaNActions", "Test-OutOfRange", "Expert"],
                 results=results)
     runs = a + b
-    assert [r.spec.wall_time for r in runs] == [TINY_WALL_TIME, 60, 60, 60, 60]
+    assert [r.spec.wall_time for r in runs] == [cap, 60, 60, 60, 60]
     t0 = time.monotonic()
     res = sweep(runs, jobs=2)
     elapsed = time.monotonic() - t0
     mans = {(r.spec.task_id, r.spec.method): read_manifest(Path(r.spec.run_dir)) for r in runs}
     return {"res": res, "runs": runs, "manifests": mans, "results": results, "reg": reg,
-            "plugins": plugins, "elapsed": elapsed, "paths": paths}
+            "plugins": plugins, "elapsed": elapsed, "paths": paths, "cap": cap}
 
 
 @pytest.mark.sumo
@@ -302,10 +318,12 @@ def test_bad_actions_fail_the_run_naming_the_vehicle(faulty_sweep: dict[str, Any
 def test_timeout_is_recorded_and_sweep_goes_on(faulty_sweep: dict[str, Any]) -> None:
     man = faulty_sweep["manifests"][(TINY[1], "Test-Sleepy")]
     assert man["status"] == "timeout"
-    assert man["error"] == f"wall-time budget exceeded ({TINY_WALL_TIME:g} s)"
+    cap = faulty_sweep["cap"]
+    assert man["error"] == f"wall-time budget exceeded ({cap:g} s)"
     assert "sleepy.py" in man["traceback"]  # stopped inside fit's sleep
-    assert TINY_WALL_TIME <= man["wall_time"] < TINY_WALL_TIME + 20  # the plugin sleeps 120 s
-    assert faulty_sweep["elapsed"] < 100
+    assert cap <= man["wall_time"] < cap + 20  # the plugin sleeps 120 s
+    # The sweep never waited out the sleep (its other four runs included).
+    assert faulty_sweep["elapsed"] < SLEEPY_SECONDS
     assert faulty_sweep["manifests"][(TINY[0], "Expert")]["status"] == "finished"  # after it
     failed = dict(faulty_sweep["res"].failed)
     assert failed[f"{PROFILE}/{TINY[1]}/Test-Sleepy/rep0"].startswith("wall-time budget exceeded")
