@@ -76,6 +76,22 @@ def departures(dataset: str, horizon: float) -> int:
     return n
 
 
+@functools.cache
+def last_departure(dataset: str) -> float | None:
+    """When the last vehicle of a dataset's flow departs (s), or None if unknown."""
+    from benchmark.datasets import DATASETS
+
+    spec = DATASETS.get(dataset)
+    if spec is None or spec.simulator != "sumo":
+        return None
+    try:
+        flows = json.loads(spec.flow_path.read_text())
+    except (OSError, ValueError):
+        return None
+    ends = [max(float(f.get("startTime", 0)), float(f.get("endTime", 0))) for f in flows]
+    return max(ends) if ends else None
+
+
 def work(task: Any, profile: str) -> float:
     """Simulator steps x load of a run of ``task`` at ``profile`` (0 if the load is
     unknown, e.g. the toy simulation or a recorded NGSIM flow)."""

@@ -38,6 +38,25 @@ def task_unavailable_reason(task: Any) -> str:
     return expert.unavailable_reason(task)
 
 
+#: Seconds past a flow's last departure a horizon may reach (time for the network to drain).
+DRAIN_SECONDS = 7200.0
+
+
+def horizon_problem(task: Any, profile: str) -> str:
+    """Why a profile's horizon does not fit the task's flow ("" if it does): more than
+    :data:`DRAIN_SECONDS` past the last departure, the simulation would run empty while
+    every step still costs time and memory."""
+    from benchmark.run.estimate import last_departure
+
+    end = last_departure(task.dataset)
+    horizon = float(task.profile(profile).horizon)
+    if end is not None and horizon > end + DRAIN_SECONDS:
+        return (f"the {profile} horizon {horizon:g} s is more than {DRAIN_SECONDS:g} s past the "
+                f"last departure of {task.dataset}'s flow ({end:g} s): the network would be "
+                "empty; shorten it in tasks.yaml")
+    return ""
+
+
 def run_code_hash(task: Any) -> str:
     """Hash of the code a run of ``task`` depends on: the import closures of its protocol's
     module and its expert's (:mod:`benchmark.versioning`). A trajectory task with a SUMO
@@ -149,8 +168,8 @@ def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[st
     runs: list[PlannedRun] = []
     skipped: list[SkippedCell] = []
     for task in selected:
-        why = task_unavailable_reason(task)
         prof = task.profile(profile)
+        why = task_unavailable_reason(task) or horizon_problem(task, profile)
         for info in infos:
             cls = info.require_cls()
             if why:

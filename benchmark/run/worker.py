@@ -28,7 +28,7 @@ import numpy as np
 
 from benchmark import __version__
 from benchmark import sumo as _sumo
-from benchmark.api import FitContext
+from benchmark.api import BudgetExceeded, FitContext
 from benchmark.env.make import build
 from benchmark.experts import expert_for
 from benchmark.plugins import load_file, load_spec
@@ -351,6 +351,9 @@ def _run(spec: RunSpec, tmp: Path, manifest: dict[str, Any], diag: Any,
     method.fit(ctx)
     fit_time = time.perf_counter() - t0
     ctx.check_budget()  # again: a plugin may have caught the BudgetExceeded raised in fit
+    if ctx.budget == 0 and ctx.sim_steps_used > 0:  # sim_steps: 0 is no simulation at all
+        raise BudgetExceeded(f"the method spent {ctx.sim_steps_used} training simulator steps "
+                             "and the profile's sim_steps is 0: no training simulation")
     progress.stage = "save"
     method.save(tmp / "artifacts")
     progress.stage = "evaluate"

@@ -167,6 +167,40 @@ def test_a_run_over_its_budget_fails_even_if_the_plugin_swallows_the_error(tmp_p
     assert len(res.failed) == 1
 
 
+def test_sim_steps_zero_means_no_simulation(tmp_path: Path) -> None:
+    text = TOY_TASKS.read_text().replace("smoke: {horizon: 40,  seeds: 1, sim_steps: 160,",
+                                         "smoke: {horizon: 40,  seeds: 1, sim_steps: 0,", 1)
+    assert "sim_steps: 0," in text
+    tasks = tmp_path / "tasks.yaml"
+    tasks.write_text(text)
+    plugins = discover(extra=[str(_plugin(tmp_path / "plugins", "peek"))])
+    runs, _ = plan(load_tasks(tasks), plugins, profile=PROFILE, tasks=[TASK],
+                   methods=["Test-Misbehaving"], results=tmp_path / "results")
+    sweep(runs, jobs=1)
+    man = read_manifest(Path(runs[0].spec.run_dir))
+    assert man["status"] == "failed" and man["failed_in"] == "fit"
+    assert man["error"] == ("BudgetExceeded: the method spent 4 training simulator steps and "
+                            "the profile's sim_steps is 0: no training simulation")
+
+
+def test_a_horizon_far_past_the_flow_is_skipped_with_the_reason(tmp_path: Path) -> None:
+    from benchmark.tasks import DEFAULT_TASKS_PATH
+
+    text = DEFAULT_TASKS_PATH.read_text()
+    old = "      paper: {horizon: 240, sim_steps: 60000, wall_time: 3600}\n"
+    assert old in text, "tasks.yaml layout drifted; update this test"
+    tasks = tmp_path / "tasks.yaml"
+    tasks.write_text(text.replace(old, "      paper: {horizon: 20000, sim_steps: 60000, "
+                                       "wall_time: 3600}\n", 1))
+    runs, skipped = plan(load_tasks(tasks), discover(), profile="paper",
+                         tasks=["tiny/trajectory-v0"], methods=["Expert"],
+                         results=tmp_path / "results")
+    assert runs == [] and len(skipped) == 1
+    assert skipped[0].reason == ("the paper horizon 20000 s is more than 7200 s past the last "
+                                 "departure of tiny's flow (237 s): the network would be empty; "
+                                 "shorten it in tasks.yaml")
+
+
 def test_a_budget_that_buys_no_calibration_trial_is_refused() -> None:
     from types import SimpleNamespace
 

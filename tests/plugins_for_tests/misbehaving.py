@@ -2,7 +2,7 @@
 test_plugin_boundary.py), each of which the harness must contain and record.
 
 Modes: ``overspend`` (drives the training env ten times its budget, swallowing whatever the
-harness raises), ``chdir`` (changes the working directory, then fails), ``child`` (starts a
+harness raises), ``peek`` (drives it three steps), ``chdir`` (changes the working directory, then fails), ``child`` (starts a
 long-lived child process, pid in ``artifacts/child.pid``), ``thread`` (leaves a non-daemon
 thread sleeping), ``memory`` (holds 200 MB, then raises MemoryError), ``none_action`` and
 ``string_action`` (the policy returns None, or text). Any other mode: a well-behaved run.
@@ -62,6 +62,14 @@ class Misbehaving(Method):
                         break
                     if env.done:
                         ids, _ = env.reset()
+            finally:
+                env.close()
+        elif mode == "peek":
+            env = ctx.make_env()
+            try:
+                ids, _ = env.reset()
+                for _ in range(3):
+                    ids = env.step(np.full(len(ids), 1.0)).ids
             finally:
                 env.close()
         elif mode == "chdir":
