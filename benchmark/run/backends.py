@@ -490,6 +490,12 @@ class RayBackend(Backend):
             # A benchmark run should not report usage data anywhere; whoever wants Ray's
             # usage stats can still set RAY_USAGE_STATS_ENABLED=1.
             os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+            # Ray starts its workers at nice 15, below everything else on the machine: beside
+            # any other work (a second sweep, CI, a build) the runs starve and hit their
+            # wall-time caps (measured: a 3 s tiny run timed out at 60 s beside two busy
+            # processes). Here a worker's task is the run itself, so it runs at normal
+            # priority; set RAY_worker_niceness to choose otherwise.
+            os.environ.setdefault("RAY_worker_niceness", "0")
             try:
                 ray.init(**kwargs)
             except Exception as exc:  # ConnectionError, RuntimeError, ValueError ...

@@ -192,7 +192,10 @@ needs_ray = pytest.mark.skipif(bool(RAY_MISSING), reason=RAY_MISSING or "ray imp
 #: Environment of the local Ray instance: every address on loopback (Ray otherwise binds to
 #: the machine's first network address; this variable makes it use 127.0.0.1) and no
 #: usage-stats reporting.
-RAY_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_USAGE_STATS_ENABLED": "0"}
+#: RAY_worker_niceness=0: Ray's default nice 15 starves the runs on a busy machine (what
+#: benchmark.run.backends.RayBackend sets for the instances it starts).
+RAY_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_USAGE_STATS_ENABLED": "0",
+           "RAY_worker_niceness": "0"}
 
 
 @pytest.fixture(scope="module")
