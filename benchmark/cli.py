@@ -270,7 +270,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from benchmark.run.backends import import_ray, make_backend
     from benchmark.run.paths import DEFAULT_RESULTS
     from benchmark.run.plan import plan
-    from benchmark.run.store import clean_orphans, lock_holder
+    from benchmark.run.store import clean_orphans, lock_holder, read_progress
     from benchmark.run.sweep import sweep
 
     try:
@@ -347,6 +347,14 @@ def cmd_run(args: argparse.Namespace) -> int:
         if prog:
             prog.update(tid, description=clock.line())
 
+    def on_tick(specs: list[Any]) -> None:
+        # Each running run's progress note (stage; fit's fraction from ctx.progress).
+        for spec in specs:
+            note = read_progress(Path(spec.run_dir))
+            if note is not None:
+                clock.observe(spec.run_id, *note)
+        status()
+
     def say(line: str) -> None:
         if prog:
             prog.console.print(line)
@@ -393,7 +401,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     try:
         res = sweep(runs, jobs=backend.slots if backend else 1, force=args.force,
-                    on_event=on_event, backend=backend, wait_locked=not args.no_wait)
+                    on_event=on_event, backend=backend, wait_locked=not args.no_wait,
+                    on_tick=on_tick if prog else None)
     finally:
         if prog:
             prog.stop()

@@ -92,6 +92,31 @@ def tasks_copy(folder: Path, wall_time: float | None = None) -> Path:
     return path
 
 
+def calibrated_wall_time(results: Path, floor: float, *, factor: float = 2.0) -> int:
+    """A wall-time cap measured on this machine as busy as it is now: ``factor`` times what a
+    whole Expert run of tiny/krauss-sanity-v0 at ``smoke`` takes here (worker start, imports,
+    setup, the episode, store), and at least ``floor`` s.
+
+    Tests whose runs must reach ``fit`` (or finish) before a deliberately small cap use it
+    instead of a fixed number: on a loaded machine a fixed 5-12 s let setup overrun the cap,
+    and the run timed out before the mechanism under test was reached.
+    """
+    import math
+
+    from benchmark.plugins import discover  # the SUMO tiers only; keeps this module light
+    from benchmark.run.plan import plan
+    from benchmark.run.store import read_manifest
+    from benchmark.run.sweep import sweep
+    from benchmark.tasks import load_tasks
+
+    runs, _ = plan(load_tasks(), discover(), profile="smoke", tasks=["tiny/krauss-sanity-v0"],
+                   methods=["Expert"], results=results)
+    res = sweep(runs, jobs=1)
+    assert res.finished == [runs[0].spec.run_id], res.failed
+    wall = float(read_manifest(Path(runs[0].spec.run_dir))["wall_time"])
+    return max(math.ceil(floor), math.ceil(factor * wall))
+
+
 def cli(*args: str, cwd: Path = REPO, env: dict[str, str] | None = None,
         timeout: float = 300) -> subprocess.CompletedProcess[str]:
     """``python -m benchmark ARGS`` as a subprocess (from the repository root by default)."""

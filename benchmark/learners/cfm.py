@@ -127,6 +127,8 @@ class TrialRunner:
         self.folder.mkdir(parents=True, exist_ok=True)
         self._pool: cf.ProcessPoolExecutor | None = None
         self.n = 0
+        #: Trials the search plans; when set, each batch reports ``ctx.progress``.
+        self.planned: int | None = None
 
     def __enter__(self) -> TrialRunner:
         if self.workers > 1:
@@ -154,6 +156,8 @@ class TrialRunner:
             losses.append(float(r["rmse_position"]))
             ctx.log({"trial": self.n, **p, "rmse_position": r["rmse_position"],
                      "rmse_speed": r["rmse_speed"]})
+        if self.planned:
+            ctx.progress(min(self.n / self.planned, 1.0))
         return losses
 
 
@@ -231,6 +235,7 @@ class KraussCalibration(Method):
         budget = n_trials(ctx, self.params.trials)
         workers = self.params.workers or ctx.n_workers
         with TrialRunner(ctx, workers) as objective:
+            objective.planned = budget
             self.result = self.search(space, objective, budget, ctx, workers)
             ctx.progress(1.0)
         self.best = dict(self.result.best_params)

@@ -178,9 +178,12 @@ def summary(estimates: list[Estimate], slots: int) -> str:
 
 
 class SweepClock:
-    """A sweep's live status: finished / running / failed / left, elapsed, and an ETA from
-    the estimates of the runs not done yet (their remaining estimated seconds over the
-    slots; a running run counts the part of its estimate not yet spent).
+    """A sweep's live status: finished / running / failed / left, elapsed, what each running
+    run is doing (its stage, and in ``fit`` the fraction its method reports), and an ETA:
+    the remaining seconds of the runs not done yet over the slots. A run not started counts
+    its estimate; a running one the part of its estimate not yet spent, or, once its method
+    has reported at least 2 % of ``fit``, its own pace (time spent over the fraction done),
+    which corrects an estimate with no or a poor basis.
 
     Args:
         estimates: Run id -> estimated seconds (None: no basis) of every run to do.
@@ -197,14 +200,21 @@ class SweepClock:
         self.done: set[str] = set()
         self.failed = 0
         self.t0 = self._time()
+        self.notes: dict[str, tuple[str, float | None]] = {}
 
     def start(self, run_id: str) -> None:
         """A run started."""
         self.started[run_id] = self._time()
 
+    def observe(self, run_id: str, stage: str, fraction: float | None) -> None:
+        """A running run's progress note (:func:`benchmark.run.store.read_progress`)."""
+        if run_id in self.started:
+            self.notes[run_id] = (stage, fraction)
+
     def finish(self, run_id: str, ok: bool) -> None:
         """A run ended (finished, or failed / timed out)."""
         self.started.pop(run_id, None)
+        self.notes.pop(run_id, None)
         self.done.add(run_id)
         self.failed += 0 if ok else 1
 
@@ -214,11 +224,16 @@ class SweepClock:
         left = 0.0
         known = False
         for rid, est in self.estimates.items():
-            if rid in self.done or est is None:
+            if rid in self.done:
                 continue
-            known = True
             spent = now - self.started[rid] if rid in self.started else 0.0
-            left += max(est - spent, 0.0)
+            stage, frac = self.notes.get(rid, ("", None))
+            if stage == "fit" and frac is not None and frac >= 0.02:
+                known = True
+                left += spent * (1.0 - frac) / frac
+            elif est is not None:
+                known = True
+                left += max(est - spent, 0.0)
         return left / self.slots if known else None
 
     def line(self) -> str:
@@ -228,5 +243,13 @@ class SweepClock:
         return (f"{len(self.done) - self.failed} finished, {len(self.started)} running, "
                 f"{self.failed} failed, {n_left} left, "
                 f"{fmt_seconds(self._time() - self.t0)} elapsed"
-                + ("" if eta is None else f", ETA ~{fmt_seconds(eta)}"))
+                + ("" if eta is None else f", ETA ~{fmt_seconds(eta)}")
+                + "".join(f"; {self._doing(rid)}" for rid in self.started))
+
+    def _doing(self, run_id: str) -> str:
+        """``PS-AIRL hz3/trajectory-v1 rep0: fit 42%`` (run ids are profile/task/method/repK)."""
+        parts = run_id.split("/")
+        name = f"{parts[-2]} {'/'.join(parts[1:-2])} {parts[-1]}" if len(parts) >= 4 else run_id
+        stage, frac = self.notes.get(run_id, ("starting", None))
+        return f"{name}: {stage}" + ("" if frac is None else f" {100 * frac:.0f}%")
 

@@ -16,6 +16,7 @@ several runners share one store, and iteration over what is stored.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import fcntl
 import hashlib
@@ -359,6 +360,43 @@ def record_crash(spec: RunSpec, reason: str, *, status: str = "failed",
 def lock_path(run_dir: Path) -> Path:
     """The lock file of a run: ``.repK.lock`` beside its folder."""
     return run_dir.parent / f".{run_dir.name}.lock"
+
+
+def progress_path(run_dir: Path) -> Path:
+    """A running run's progress note: ``.repK.progress`` beside its folder (hidden, so the
+    store's checks never see it; removed when the run is recorded)."""
+    return run_dir.parent / f".{run_dir.name}.progress"
+
+
+def write_progress(run_dir: Path, stage: str, fraction: float | None) -> None:
+    """Note where a running run is: its stage and, in ``fit``, the fraction the method
+    reported (``ctx.progress``). Best effort: a note that cannot be written is skipped, it
+    must never fail the run."""
+    note = {"stage": stage, "fraction": fraction, "time": time.time()}
+    path = progress_path(run_dir)
+    tmp = path.parent / f"{path.name}.tmp-{os.getpid()}"
+    try:
+        tmp.write_text(json.dumps(note))
+        os.replace(tmp, path)  # readers see the old note or the new one
+    except OSError:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+
+
+def read_progress(run_dir: Path) -> tuple[str, float | None] | None:
+    """``(stage, fraction)`` of a running run's progress note, or None if there is none."""
+    try:
+        note = json.loads(progress_path(run_dir).read_text())
+        frac = note.get("fraction")
+        return str(note["stage"]), (None if frac is None else float(frac))
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def clear_progress(run_dir: Path) -> None:
+    """Remove a run's progress note (the run is recorded, or its worker is gone)."""
+    with contextlib.suppress(OSError):
+        progress_path(run_dir).unlink()
 
 
 def take_lock(run_dir: Path) -> Any:

@@ -18,6 +18,7 @@ from typing import Any
 from benchmark.run.backends import Backend, LocalBackend, exit_with_parent
 from benchmark.run.spec import PlannedRun, RunSpec
 from benchmark.run.store import (
+    clear_progress,
     intact_finished,
     lock_holder,
     lock_path,
@@ -109,7 +110,9 @@ def lock_timeout_for(spec: RunSpec) -> float | None:
 def sweep(planned: list[PlannedRun], *, jobs: int = 1, force: bool = False,
           on_event: Callable[[str, PlannedRun, dict[str, Any] | None], None] | None = None,
           backend: Backend | None = None, wait_locked: bool = True, poll: float = 0.5,
-          prepare: bool = True, stopped_timeout: float = STOPPED_HOLDER_TIMEOUT) -> SweepResult:
+          prepare: bool = True, stopped_timeout: float = STOPPED_HOLDER_TIMEOUT,
+          on_tick: Callable[[list[RunSpec]], None] | None = None,
+          tick: float = 1.0) -> SweepResult:
     """Execute every non-cached run of a plan on a backend (a local process pool by default).
 
     Runs start seed by seed: repetition 0 of every cell before any repetition 1, so a sweep
@@ -139,6 +142,10 @@ def sweep(planned: list[PlannedRun], *, jobs: int = 1, force: bool = False,
         stopped_timeout: Seconds to wait on a lock whose holder (on this host) is stopped
             before failing that run with a message; any held lock is given up after
             :func:`lock_timeout_for`.
+        on_tick: Called about every ``tick`` seconds while runs are executing, with the
+            specs of the running ones (the live status line reads their progress notes,
+            :func:`benchmark.run.store.read_progress`).
+        tick: Seconds between two ``on_tick`` calls.
     """
     if jobs < 1:
         raise ValueError(f"--jobs must be >= 1, got {jobs}")
@@ -254,6 +261,7 @@ def sweep(planned: list[PlannedRun], *, jobs: int = 1, force: bool = False,
             return
         running[rid] = (pr, lock)
 
+    ticked_at = time.monotonic()
     try:
         while queue or waiting or running:
             while queue and len(running) < backend.slots:
@@ -270,8 +278,18 @@ def sweep(planned: list[PlannedRun], *, jobs: int = 1, force: bool = False,
                 if waiting:
                     time.sleep(max(0.0, retry_at - time.monotonic()))
                 continue
-            for o in backend.wait(timeout=poll if waiting else None):
+            timeout = poll if waiting else None
+            if on_tick is not None:
+                timeout = tick if timeout is None else min(timeout, tick)
+            outcomes = backend.wait(timeout=timeout)
+            if on_tick is not None and time.monotonic() >= ticked_at + tick:
+                ticked_at = time.monotonic()
+                on_tick([pr.spec for pr, _ in running.values()
+                         if pr.spec.run_id not in {o.spec.run_id for o in outcomes}])
+            for o in outcomes:
                 pr, lock = running.pop(o.spec.run_id)
+                # A worker that was killed or died leaves its progress note behind.
+                clear_progress(Path(o.spec.run_dir))
                 try:
                     man = o.manifest
                     if man is None:

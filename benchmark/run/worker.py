@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import gc
 import json
+import math
 import os
 import platform
 import shutil
@@ -20,7 +21,6 @@ import threading
 import time
 import traceback
 import uuid
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -38,10 +38,12 @@ from benchmark.run.plan import run_code_hash
 from benchmark.run.procinfo import ChildMemory, memory_fields
 from benchmark.run.spec import EVAL_VERSION, RunSpec
 from benchmark.run.store import (
+    clear_progress,
     disk_full_message,
     is_disk_full,
     record_failure_or_note,
     store_run,
+    write_progress,
 )
 from benchmark.tasks import load_tasks
 
@@ -177,12 +179,58 @@ def _chain(new: BaseException, cause: BaseException) -> BaseException:
     return new
 
 
-@dataclass
 class _Progress:
-    """What a run has reached, for failure messages (``failed_in``)."""
+    """What a run has reached: its stage, for failure messages (``failed_in``), and, noted
+    beside the run folder for the sweep's live status line, the stage and the fraction of
+    ``fit`` the method reports through ``ctx.progress``.
 
-    stage: str = "setup"
-    scenario: Any = None
+    Args:
+        run_dir: The run's final folder (the note is ``.repK.progress`` beside it); None
+            keeps no note.
+        every: Seconds between two notes of the fraction (a method may report per step).
+    """
+
+    def __init__(self, run_dir: Path | None = None, every: float = 1.0) -> None:
+        self._stage = "setup"
+        self.scenario: Any = None
+        self.fraction: float | None = None
+        self._run_dir = run_dir
+        self._every = every
+        self._noted = -math.inf
+
+    @property
+    def stage(self) -> str:
+        """The stage the run is in (setup, scenario, demonstrations, fit, save, evaluate,
+        store)."""
+        return self._stage
+
+    @stage.setter
+    def stage(self, value: str) -> None:
+        self._stage, self.fraction = value, None
+        self._note()
+
+    def report(self, fraction: float) -> None:
+        """``ctx.progress``: the fraction of fit done (clipped to [0, 1]; a non-number is
+        ignored, a progress bar must never fail a run)."""
+        try:
+            frac = min(max(float(fraction), 0.0), 1.0)
+        except (TypeError, ValueError):
+            return
+        if not math.isfinite(frac):
+            return
+        self.fraction = frac
+        if frac >= 1.0 or time.monotonic() - self._noted >= self._every:
+            self._note()
+
+    def _note(self) -> None:
+        if self._run_dir is not None:
+            self._noted = time.monotonic()
+            write_progress(self._run_dir, self._stage, self.fraction)
+
+    def close(self) -> None:
+        """The run is recorded: remove its note."""
+        if self._run_dir is not None:
+            clear_progress(self._run_dir)
 
 
 def execute(spec: RunSpec) -> dict[str, Any]:
@@ -198,6 +246,14 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         with the reason in ``error``).
     """
     final = Path(spec.run_dir).absolute()
+    try:
+        return _execute(spec, final)
+    finally:
+        clear_progress(final)  # the run is recorded (or could not be): no live note is left
+
+
+def _execute(spec: RunSpec, final: Path) -> dict[str, Any]:
+    """:func:`execute`'s body; ``final`` is the run's absolute folder."""
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = final.parent / f".{final.name}.tmp-{uuid.uuid4().hex[:8]}"
     # A plugin may change the working directory in fit; it is put back before the run is
@@ -219,7 +275,7 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         "status": "running",
     }
     rows: list[dict[str, Any]] = []
-    progress = _Progress()
+    progress = _Progress(final)
     memory = ChildMemory()
     memory.start()
     # SIGALRM can only be handled in the main thread (it is, in local and Ray workers); in
@@ -338,7 +394,8 @@ def _run(spec: RunSpec, tmp: Path, manifest: dict[str, Any], diag: Any,
     ctx = FitContext(task=task, profile_name=spec.profile, profile=prof, scenario=scenario,
                      demos=demos, expert_route_file=expert.route_file(task, scenario),
                      seed=spec.seeds["train"], workdir=tmp / "artifacts",
-                     n_workers=spec.n_workers, log=log, expert_policy=expert_policy)
+                     n_workers=spec.n_workers, log=log, expert_policy=expert_policy,
+                     progress=progress.report)
     # Methods draw from their own seeded generators; global seeds make stray library
     # randomness reproducible too.
     np.random.seed(spec.seeds["train"] % (2**32))

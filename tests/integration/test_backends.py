@@ -25,7 +25,7 @@ from typing import Any
 
 import pandas as pd
 import pytest
-from helpers import REPO, copy_plugins, metric_frames, tasks_copy
+from helpers import REPO, calibrated_wall_time, copy_plugins, metric_frames, tasks_copy
 
 from benchmark.plugins import discover
 from benchmark.run.backends import (
@@ -44,9 +44,10 @@ PROFILE = "smoke"
 #: The tiny trajectory tasks (tiny/* also holds reward-protocol tasks, slower and not needed).
 TINY = ["tiny/trajectory-v0", "tiny/krauss-sanity-v0"]
 REFERENCE = ["Expert", "CFM-default"]
-#: Budget of tiny/krauss-sanity-v0 in this module's tasks.yaml copy: the stuck run must reach
-#: fit before it (imports and setup take seconds on a busy machine); the other runs of the
-#: sweep use the second slot meanwhile.
+#: Budget of tiny/krauss-sanity-v0 in this module's tasks.yaml copy, at least: the stuck run
+#: must reach fit before it (imports and setup take seconds on a busy machine), so the
+#: `wall` fixture raises it to twice a measured Expert run when the machine is slower; the
+#: other runs of the sweep use the second slot meanwhile.
 WALL = 12
 GRACE = 3.0
 #: Memory the test process holds while the local backend spawns workers (MiB).
@@ -97,14 +98,20 @@ def test_exit_codes_are_described() -> None:
 
 
 @pytest.fixture(scope="module")
-def local_faults(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+def wall(tmp_path_factory: pytest.TempPathFactory) -> int:
+    """The stuck runs' wall-time budget: WALL s, or twice a measured Expert run if more."""
+    return calibrated_wall_time(tmp_path_factory.mktemp("calibration"), WALL)
+
+
+@pytest.fixture(scope="module")
+def local_faults(tmp_path_factory: pytest.TempPathFactory, wall: int) -> dict[str, Any]:
     """One local sweep, 2 jobs: a worker stuck in native code (tiny/krauss-sanity-v0, WALL s),
     a worker that SIGKILLs itself, one whose subprocess holds CHILD_MB, and Expert after them,
     all while this process holds BALLAST_MB (the workers must not report it as theirs)."""
     base = tmp_path_factory.mktemp("local")
     paths = copy_plugins(base / "plugins", "hang_in_native.py", "die_in_fit.py",
                          "memory_child.py")
-    reg = load_tasks(tasks_copy(base, WALL))
+    reg = load_tasks(tasks_copy(base, wall))
     plugins = discover(extra=paths)
     results = base / "results"
     a, _ = plan(reg, plugins, profile=PROFILE, tasks=[TINY[1]], methods=["Test-HangInNative"],
@@ -122,7 +129,7 @@ def local_faults(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
         del ballast
     mans = {r.spec.method: read_manifest(Path(r.spec.run_dir)) for r in a + b}
     return {"res": res, "mans": mans, "runs": a + b, "reg": reg, "plugins": plugins,
-            "results": results, "events": events}
+            "results": results, "events": events, "wall": wall}
 
 
 @pytest.mark.sumo
@@ -151,13 +158,14 @@ def test_dead_worker_is_recorded_failed_and_the_sweep_goes_on(local_faults: dict
 @pytest.mark.slow
 def test_worker_stuck_in_native_code_is_killed_and_recorded_as_timeout(
         local_faults: dict[str, Any]) -> None:
+    wall = local_faults["wall"]
     man = local_faults["mans"]["Test-HangInNative"]
     assert man["status"] == "timeout"
-    assert man["error"] == (f"wall-time budget exceeded ({WALL} s); the worker did not stop "
+    assert man["error"] == (f"wall-time budget exceeded ({wall} s); the worker did not stop "
                             f"within {GRACE:g} s more (stuck in native code?) and was killed")
     # Killed soon after budget + grace (counted from the worker's start), not after the
     # plugin's 600 s.
-    assert WALL + GRACE <= man["wall_time"] < WALL + GRACE + 20
+    assert wall + GRACE <= man["wall_time"] < wall + GRACE + 20
     assert man["max_rss_mb"] > 50  # measured just before the kill
     assert ("done", "Expert") in local_faults["events"]
 
@@ -262,11 +270,11 @@ def test_ray_backend_stores_the_same_results_as_local(
 @pytest.mark.sumo
 @pytest.mark.slow
 def test_ray_worker_that_dies_or_hangs_is_recorded_and_the_others_finish(
-        ray_cluster: str, tmp_path: Path) -> None:
+        ray_cluster: str, tmp_path: Path, wall: int) -> None:
     from benchmark.run.backends import RayBackend
 
     paths = copy_plugins(tmp_path / "plugins", "die_in_fit.py", "hang_in_native.py")
-    reg = load_tasks(tasks_copy(tmp_path, WALL))
+    reg = load_tasks(tasks_copy(tmp_path, wall))
     plugins = discover(extra=paths)
     results = tmp_path / "results"
     a, _ = plan(reg, plugins, profile=PROFILE, tasks=[TINY[1]], methods=["Test-HangInNative"],
@@ -290,9 +298,9 @@ def test_ray_worker_that_dies_or_hangs_is_recorded_and_the_others_finish(
     # when Ray's cancellation lets the pending (blocked) SIGALRM through first. Both are the
     # exact messages of a stopped, recorded run.
     assert hang["error"] in (
-        f"wall-time budget exceeded ({WALL} s); the worker did not stop within {grace:g} s "
+        f"wall-time budget exceeded ({wall} s); the worker did not stop within {grace:g} s "
         f"more (stuck in native code?) and was killed",
-        f"wall-time budget exceeded ({WALL} s)"), hang["error"]
+        f"wall-time budget exceeded ({wall} s)"), hang["error"]
     assert mans["Expert"]["status"] == "finished"
     states = {r.spec.method: r.state for r in plan(reg, plugins, profile=PROFILE, tasks=TINY,
                                                    methods=["Test-DieInFit", "Expert"],

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pytest
-from helpers import REPO, copy_plugins
+from helpers import REPO, calibrated_wall_time, copy_plugins
 
 from benchmark import scenario as scenario_mod
 from benchmark.cli import main
@@ -43,7 +43,9 @@ from benchmark.run.worker import execute
 from benchmark.tasks import known_datasets, load_tasks
 
 PROFILE = "smoke"
-#: Wall-time budget of tiny/krauss-sanity-v0 in MINI (s) and the kill grace of the faulty sweep.
+#: Wall-time budget of tiny/krauss-sanity-v0 in MINI (s), and the kill grace of the faulty
+#: sweep. The faulty sweep raises the budget to twice a measured Expert run if the machine is
+#: busy (helpers.calibrated_wall_time): every run must reach fit before it.
 WALL = 12
 GRACE = 3
 
@@ -339,18 +341,21 @@ FAULTY = {"hang_in_native.py": "Test-HangInNative", "sleepy.py": "Test-Sleepy",
 
 @pytest.fixture(scope="module")
 def faulty_run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    """``run`` on tiny/krauss-sanity-v0 (wall_time WALL s) with every faulty plugin, then
-    Expert; 2 jobs, kill grace GRACE s."""
+    """``run`` on tiny/krauss-sanity-v0 (wall_time WALL s, or twice a measured Expert run
+    if more) with every faulty plugin, then Expert; 2 jobs, kill grace GRACE s."""
     base = tmp_path_factory.mktemp("faulty")
     paths = copy_plugins(base / "plugins", *FAULTY)
+    wall = calibrated_wall_time(base / "calibration", WALL)
+    budget = "smoke: {horizon: 30, sim_steps: 150, wall_time: %s}"
+    text = edit(budget % WALL, budget % wall)
     results = base / "results"
     args = ["run", "--profile", PROFILE, "--tasks", "tiny/krauss-sanity-v0", "--methods",
             *FAULTY.values(), "Expert", "--results", str(results), "--jobs", "2",
             "--kill-grace", str(GRACE), *[a for p in paths for a in ("--plugin", p)]]
-    code, out, err = cli_in(base, *args)
+    code, out, err = cli_in(base, *args, text=text)
     rdir = results / PROFILE / "tiny__krauss-sanity-v0"
     mans = {m: read_manifest(rdir / m / "rep0") for m in [*FAULTY.values(), "Expert"]}
-    return {"code": code, "out": out, "err": err, "mans": mans, "rdir": rdir}
+    return {"code": code, "out": out, "err": err, "mans": mans, "rdir": rdir, "wall": wall}
 
 
 def _line(out: str, method: str) -> str:
@@ -395,17 +400,18 @@ def test_plugin_returning_bad_actions_names_the_vehicle_and_value(
 @pytest.mark.sumo
 @pytest.mark.slow
 def test_run_over_its_time_budget_is_stopped_and_recorded(faulty_run: dict[str, Any]) -> None:
+    wall = faulty_run["wall"]
     sleepy = faulty_run["mans"]["Test-Sleepy"]
     assert sleepy["status"] == "timeout"
-    assert sleepy["error"] == f"wall-time budget exceeded ({WALL} s)"
-    assert WALL <= sleepy["wall_time"] < WALL + 10
+    assert sleepy["error"] == f"wall-time budget exceeded ({wall} s)"
+    assert wall <= sleepy["wall_time"] < wall + 10
     hang = faulty_run["mans"]["Test-HangInNative"]
     assert hang["status"] == "timeout" and hang["failed_in"] == "worker"
-    assert hang["error"] == (f"wall-time budget exceeded ({WALL} s); the worker did not stop "
+    assert hang["error"] == (f"wall-time budget exceeded ({wall} s); the worker did not stop "
                              f"within {GRACE} s more (stuck in native code?) and was killed")
     assert _line(faulty_run["out"], "Test-HangInNative").startswith(
         f"  timeout {PROFILE}/tiny/krauss-sanity-v0/Test-HangInNative/rep0 in worker: "
-        f"wall-time budget exceeded ({WALL} s); the worker did not stop")
+        f"wall-time budget exceeded ({wall} s); the worker did not stop")
     assert faulty_run["mans"]["Expert"]["status"] == "finished"  # the sweep went on
 
 

@@ -24,7 +24,16 @@ from typing import Any
 
 import pandas as pd
 import pytest
-from helpers import REPO, TEST_PLUGINS, cli, leftovers, run_folders, strict_json, tasks_copy
+from helpers import (
+    REPO,
+    TEST_PLUGINS,
+    calibrated_wall_time,
+    cli,
+    leftovers,
+    run_folders,
+    strict_json,
+    tasks_copy,
+)
 
 from benchmark.plugins import _file_hash, discover
 from benchmark.run.plan import plan
@@ -221,19 +230,6 @@ FAULTY = {"raise_in_fit.py": "Test-RaiseInFit", "nan_actions.py": "Test-NaNActio
           "out_of_range_actions.py": "Test-OutOfRange", "sleepy.py": "Test-Sleepy"}
 
 
-def _calibrated_cap(results: Path) -> int:
-    """The Test-Sleepy run's wall-time cap, measured on this machine as busy as it is now:
-    twice what a whole Expert run of the same task takes here (worker start, setup, a 30 s
-    episode, store), and at least TINY_WALL_TIME. The cap must let setup finish, so that
-    the timeout lands inside fit's sleep; on a loaded machine a fixed 5 s did not."""
-    runs, _ = plan(load_tasks(), discover(), profile=PROFILE, tasks=[TINY[1]],
-                   methods=["Expert"], results=results)
-    res = sweep(runs, jobs=1)
-    assert res.finished == [runs[0].spec.run_id], res.failed
-    wall = float(read_manifest(Path(runs[0].spec.run_dir))["wall_time"])
-    return max(TINY_WALL_TIME, math.ceil(2 * wall))
-
-
 @pytest.fixture(scope="module")
 def faulty_sweep(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     """One sweep with failing plugins first and a healthy run after them, in this order:
@@ -245,7 +241,8 @@ def faulty_sweep(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     base = tmp_path_factory.mktemp("faulty")
     folder = base / "plugins"
     paths = [copy_plugin(f, folder) for f in FAULTY]
-    cap = _calibrated_cap(base / "calibration")
+    # Twice a whole Expert run here: setup must finish, so the timeout lands in fit's sleep.
+    cap = calibrated_wall_time(base / "calibration", TINY_WALL_TIME)
     tasks_path = tasks_copy(base, wall_time=cap)
     reg = load_tasks(tasks_path)
     assert reg.get(TINY[1]).profile(PROFILE).wall_time == cap

@@ -88,3 +88,31 @@ def test_sweep_clock_counts_and_estimates_what_is_left() -> None:
     assert clock.line() == "1 finished, 0 running, 1 failed, 2 left, 5 min elapsed, ETA ~10 min"
     clock.finish("d", ok=True)
     assert clock.eta() is None  # only "c" is left, and it has no basis
+
+
+def test_sweep_clock_follows_a_running_runs_own_progress() -> None:
+    from benchmark.run.estimate import SweepClock
+
+    now = [0.0]
+    a, b = "paper/hz3/trajectory-v1/PS-AIRL/rep0", "paper/hz3/trajectory-v1/BC/rep1"
+    clock = SweepClock({a: 600.0, b: None}, slots=1)
+    clock._time = lambda: now[0]
+    clock.t0 = 0.0
+    clock.start(a)
+    clock.start(b)
+    clock.observe(b, "demonstrations", None)
+    now[0] = 120.0
+    assert clock.eta() == 600 - 120  # b has no basis and no fraction yet
+    clock.observe(a, "fit", 0.01)  # under 2 %: too early to trust the pace
+    assert clock.eta() == 600 - 120
+    clock.observe(a, "fit", 0.5)  # half of fit in 120 s: 120 s more, whatever the estimate
+    clock.observe(b, "fit", 0.25)  # a run with no basis gets one from its pace: 360 s more
+    assert clock.eta() == 120 + 360
+    assert clock.line() == ("0 finished, 2 running, 0 failed, 0 left, 2 min elapsed, "
+                            "ETA ~8 min; PS-AIRL hz3/trajectory-v1 rep0: fit 50%; "
+                            "BC hz3/trajectory-v1 rep1: fit 25%")
+    clock.observe(a, "evaluate", None)  # past fit: back to the estimate (600 - 120)
+    assert clock.eta() == 480 + 360
+    clock.finish(a, ok=True)
+    clock.observe(a, "fit", 0.9)  # a late note of a finished run is ignored
+    assert a not in clock.notes and clock.eta() == 360
