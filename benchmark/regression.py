@@ -10,6 +10,13 @@ task's primary metrics and of ``collisions`` and ``red_light_violations``, again
 machine, the slack absorbs floating-point differences between library builds). Worse beyond
 that is a regression (exit 1). Better beyond it, a new cell, or a cell that vanished is
 reported and does not fail; accept it with ``--update``. Failed runs are regressions.
+
+Slower is not worse: the runs are deterministic and their correctness budgets count work
+(simulator steps), so a run that hit its wall-time cap is reported as SLOWER, apart from the
+regressions, with its cap and what to do (a larger ``--wall-time-scale``, or a quieter
+machine); it has no values to compare, so the check cannot pass (exit 3 when nothing else is
+wrong). Runs that took more than half their cap are listed as notes, so a cap that is
+getting tight shows before it fails.
 """
 
 from __future__ import annotations
@@ -120,14 +127,45 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: no reference at {ref_path}; create it with --update", file=sys.stderr)
         return 2
     bad, notes = compare(current, pd.read_csv(ref_path), rtol=args.rtol, atol=args.atol)
-    bad += [f"run {r.run_id} {r.status}: {r.error}" for r in failed.itertuples()]
+    broken, slower = failed_runs(failed)
+    bad += broken
+    notes += tight_caps(Path(args.results))
     for line in notes:
         print(f"  note: {line}")
+    for line in slower:
+        print(f"  SLOWER: {line}")
     for line in bad:
         print(f"  REGRESSION: {line}")
     print(f"regression check: {len(current)} values compared, {len(bad)} regressions, "
-          f"{len(notes)} other changes, in {time.time() - t0:.0f} s")
-    return 1 if bad else 0
+          f"{len(slower)} slower (timed out), {len(notes)} other changes, "
+          f"in {time.time() - t0:.0f} s")
+    return 1 if bad else 3 if slower else 0
+
+
+def failed_runs(failed: pd.DataFrame) -> tuple[list[str], list[str]]:
+    """Printable lines for the runs that did not finish: (regressions, slower). A run that
+    hit its wall-time cap is slower, not worse (module docstring); any other failure is a
+    regression."""
+    bad = [f"run {r.run_id} {r.status}: {r.error}" for r in failed.itertuples()
+           if r.status != "timeout"]
+    slower = [f"run {r.run_id} hit its wall-time cap: {r.error}; rerun with a larger "
+              f"--wall-time-scale or on a quieter machine (its values are not compared)"
+              for r in failed.itertuples() if r.status == "timeout"]
+    return bad, slower
+
+
+def tight_caps(results: Path, share: float = 0.5, profile: str = "ci") -> list[str]:
+    """Finished runs of ``profile`` that took more than ``share`` of their wall-time cap."""
+    from benchmark.run.store import iter_manifests
+
+    out = []
+    for _, man in iter_manifests(results, profile):
+        cap, wall = man.get("wall_time_cap"), man.get("wall_time")
+        if (man.get("status") == "finished" and isinstance(cap, (int, float)) and cap > 0
+                and isinstance(wall, (int, float)) and wall > share * cap):
+            out.append(f"slow: {man.get('run_id')} took {wall:.0f} s of its {cap:g} s cap "
+                       f"({100 * wall / cap:.0f} %)")
+    return sorted(out)
 
 
 if __name__ == "__main__":

@@ -65,3 +65,20 @@ def test_a_metric_that_became_nan_fails() -> None:
     both = REF.copy()
     both.loc[1, "mean"] = math.nan
     assert compare(both, both) == ([], [])
+
+
+def test_a_timed_out_run_is_slower_not_a_regression() -> None:
+    from benchmark.regression import failed_runs
+
+    failed = pd.DataFrame([
+        {"run_id": "ci/hz3/trajectory-v1/DeepIRL/rep0", "status": "timeout",
+         "error": "wall-time budget exceeded (180 s)"},
+        {"run_id": "ci/hz3/trajectory-v1/BC/rep1", "status": "failed",
+         "error": "RuntimeError: boom"},
+    ])
+    bad, slower = failed_runs(failed)
+    assert bad == ["run ci/hz3/trajectory-v1/BC/rep1 failed: RuntimeError: boom"]
+    assert slower == ["run ci/hz3/trajectory-v1/DeepIRL/rep0 hit its wall-time cap: wall-time "
+                      "budget exceeded (180 s); rerun with a larger --wall-time-scale or on a "
+                      "quieter machine (its values are not compared)"]
+    assert failed_runs(failed.iloc[:0]) == ([], [])
