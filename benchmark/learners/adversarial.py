@@ -19,8 +19,18 @@ Policy reward: ``log D - log(1 - D) = logit`` for both (AIRL's form; for AIRL it
 ``f - log pi``, an entropy-regularised reward). Why the log-odds for GAIL too: ``log D`` is always
 negative and ``-log(1 - D)`` always positive, so with vehicles that leave the network either
 form pays them to leave early or to linger -- exit timing would leak reward information. The
-log-odds has no fixed sign. For the same reason the value after an exit is zero in PS-TRPO and
-AIRL's shaping term ``h_phi(s')`` is zero at an exit (an absorbing state of value 0).
+log-odds has no fixed sign.
+
+Exits (``exit_value``): a vehicle that leaves the network ends its sequence. "bootstrap"
+values what follows as if it kept driving (no exit-timing incentive at all, but the trip's
+real end is ignored); "zero" gives it value 0 (with AIRL's shaping ``h_phi`` zero there).
+"absorbing" is DAC's fix (Kostrikov et al. 2019): an exit leads to an absorbing state
+``s_a`` (its own indicator input, every other input 0) that loops on itself. The
+discriminator sees, for expert and policy alike, the exit transition ``(s, a, s_a)`` and one
+absorbing transition ``(s_a, 0, s_a)`` per exit, so it *learns* the reward of being gone,
+``r_abs``; the generator values an exit as ``r_abs / (1 - gamma)``. A generator whose
+vehicles leave sooner than the expert's (more exits per transition) gets ``r_abs < 0``:
+racing out is penalised by what the data say, not by a sign chosen in advance.
 
 Diagnostics (one ``diagnostics.jsonl`` row per iteration): discriminator accuracy on expert
 and policy transitions, surrogate reward, policy entropy, KL, timings, and a census of the
@@ -149,6 +159,9 @@ class AdversarialConfig:
     grad_penalty: float = 0.0
     """Weight of an R1 gradient penalty on expert transitions (0: none); see
     :meth:`AdversarialTrainer._train_discriminator_torch`."""
+    absorbing: bool = False
+    """Absorbing states at exits (module docstring): the discriminator's inputs get one
+    more column, the absorbing indicator."""
 
 
 class AdversarialTrainer:
@@ -181,18 +194,64 @@ class AdversarialTrainer:
         self.speed_col = feature_index("speed", n_lanes) if n_lanes >= 0 else None
         self.expert_census = {f"expert_{k}": v
                               for k, v in speed_census(expert.next_obs, self.speed_col).items()}
+        self.absorbing = bool(config.absorbing)
+        self.n_expert_exits = int(np.count_nonzero(expert.terminal))
+        width = expert.obs.shape[1] + 1
+        #: The absorbing state as the discriminator sees it: the indicator, nothing else.
+        self.z_absorbing = torch.zeros(width)
+        self.z_absorbing[-1] = 1.0
 
     # -- tensors --------------------------------------------------------------------------------
 
     def _batch(self, obs: np.ndarray, act: np.ndarray, next_obs: np.ndarray,
-               terminal: np.ndarray) -> tuple[torch.Tensor, ...]:
+               terminal: np.ndarray, *, absorbing_rows: int = 0) -> tuple[torch.Tensor, ...]:
+        """Discriminator inputs ``(z, a, z_next, terminal, logp)`` of transitions. With
+        absorbing states, every state gets the indicator column (0), an exit's next state is
+        the absorbing state and ``terminal`` is 0 (what follows an exit is learned), and
+        ``absorbing_rows`` absorbing transitions are appended."""
         z = self.std(torch.as_tensor(obs, dtype=torch.float32))
         zn = self.std(torch.as_tensor(next_obs, dtype=torch.float32))
         act = self._effective(act, obs)
         a = torch.as_tensor((act - self.low) / (self.high - self.low))
         t = torch.as_tensor(np.asarray(terminal, dtype=np.float32))
         logp = torch.as_tensor(self.algo.log_prob(obs, act), dtype=torch.float32)
+        if not self.absorbing:
+            return z, a, zn, t, logp
+        flag = torch.zeros((len(z), 1))
+        z, zn = torch.cat([z, flag], dim=1), torch.cat([zn, flag], dim=1)
+        zn[t > 0] = self.z_absorbing
+        t = torch.zeros_like(t)
+        if absorbing_rows:
+            za = self.z_absorbing.expand(absorbing_rows, -1)
+            zero = torch.zeros(absorbing_rows)
+            z, zn = torch.cat([z, za]), torch.cat([zn, za])
+            a, t = torch.cat([a, zero.to(a.dtype)]), torch.cat([t, zero])
+            logp = torch.cat([logp, zero])  # nothing to choose in the absorbing state
         return z, a, zn, t, logp
+
+    def _expert_batch(self, n: int) -> tuple[torch.Tensor, ...]:
+        """``n`` expert rows drawn uniformly with replacement; with absorbing states, from
+        the expert's transitions and one absorbing transition per expert exit."""
+        if not self.absorbing:
+            e = self.expert.sample(n, self.rng)
+            return self._batch(e["obs"], e["act"], e["next_obs"], e["terminal"])
+        x = self.expert
+        idx = self.rng.integers(0, len(x) + self.n_expert_exits, size=n)
+        real = idx[idx < len(x)]
+        return self._batch(x.obs[real], x.act[real], x.next_obs[real], x.terminal[real],
+                           absorbing_rows=int(n - len(real)))
+
+    def _policy_batch(self, ro: Any) -> tuple[torch.Tensor, ...]:
+        """The rollout's rows (and, with absorbing states, one absorbing row per exit)."""
+        k = int(np.count_nonzero(ro.terminated)) if self.absorbing else 0
+        return self._batch(ro.obs, ro.actions, ro.next_obs, ro.terminated, absorbing_rows=k)
+
+    @torch.no_grad()
+    def absorbing_reward(self) -> float:
+        """The policy reward of the absorbing state (the logit of ``(s_a, 0, s_a)``)."""
+        za = self.z_absorbing[None, :]
+        zero = torch.zeros(1)
+        return float(self.disc.logit(za, zero, za, zero, zero)[0])
 
     def _effective(self, act: np.ndarray, obs: np.ndarray) -> np.ndarray:
         """The action as the environment applies it: window actions clipped to [0, 1],
@@ -219,17 +278,16 @@ class AdversarialTrainer:
     def train_discriminator(self, ro: Any) -> dict[str, float]:
         """``disc_epochs`` epochs over the rollout, each policy minibatch paired with an equally
         large expert minibatch; returns accuracies and loss."""
-        n = len(ro)
-        pol = self._batch(ro.obs, ro.actions, ro.next_obs, ro.terminated)
+        pol = self._policy_batch(ro)
+        n = len(pol[0])
         # The numpy mirror has no second derivatives: a gradient penalty trains in torch.
         if npmlp.ENABLED and not self.cfg.grad_penalty:
             disc_loss = self._train_discriminator_numpy(ro, pol)
         else:
             disc_loss = self._train_discriminator_torch(ro, pol)
         with torch.no_grad():
-            e = self.expert.sample(min(n, 4096), self.rng)
-            acc_e = float((self.disc.logit(*self._batch(e["obs"], e["act"], e["next_obs"],
-                                                        e["terminal"])) > 0).float().mean())
+            acc_e = float((self.disc.logit(*self._expert_batch(min(n, 4096))) > 0)
+                          .float().mean())
             acc_p = float((self.disc.logit(*pol) < 0).float().mean())
         return {"disc_loss": disc_loss,
                 "disc_accuracy_expert": acc_e, "disc_accuracy_policy": acc_p}
@@ -241,12 +299,11 @@ class AdversarialTrainer:
         At batch 64 a torch step is almost all per-call overhead; the weights and the Adam
         state go torch -> numpy -> torch around the loop, so nothing else sees a difference.
         """
-        n = len(ro)
+        n = len(pol[0])
 
         def draw_expert() -> npmlp.DiscBatch:
-            e = self.expert.sample(n, self.rng)
             return tuple(x.numpy() for x in  # type: ignore[return-value]
-                         self._batch(e["obs"], e["act"], e["next_obs"], e["terminal"]))
+                         self._expert_batch(n))
 
         pol_np: npmlp.DiscBatch = tuple(x.numpy() for x in pol)  # type: ignore[assignment]
         kw: dict[str, Any] = {"epochs": self.cfg.disc_epochs, "batch_size": self.cfg.batch_size,
@@ -272,7 +329,7 @@ class AdversarialTrainer:
         generator learns the second one; without it both adversarial learners collapse
         onto cruising (NOTES.md, the rollout census).
         """
-        n = len(ro)
+        n = len(pol[0])
         bs = self.cfg.batch_size
         gp = float(self.cfg.grad_penalty)
         losses = []
@@ -280,8 +337,7 @@ class AdversarialTrainer:
         for _ in range(self.cfg.disc_epochs):
             # One expert draw per epoch, as large as the rollout: log pi(a|s) does not change
             # while the discriminator trains, so it is computed once, not per minibatch.
-            e = self.expert.sample(n, self.rng)
-            ex = self._batch(e["obs"], e["act"], e["next_obs"], e["terminal"])
+            ex = self._expert_batch(n)
             # Policy rows then expert rows in one tensor each, so a minibatch (b policy + b
             # expert rows) is one forward pass: the networks are tiny and per-call overhead,
             # not arithmetic, is what costs at batch 64.
@@ -341,12 +397,16 @@ class AdversarialTrainer:
                 continue
             d = self.train_discriminator(ro)
             ro.rewards = self.policy_reward(ro.obs, ro.actions, ro.next_obs, ro.terminated)
+            r_abs = self.absorbing_reward() if self.absorbing else None
+            if r_abs is not None:  # an exit is worth the absorbing state's reward forever
+                ro.exit_value = r_abs / (1.0 - algo.config.gamma)
             up = algo.update(ro)
             self.iteration += 1
             it_s = time.perf_counter() - t_it
             log({"phase": "adversarial", "iteration": self.iteration, "env_steps": done,
                  "transitions": len(ro), **d,
                  "mean_surrogate_reward": float(ro.rewards.mean()),
+                 "absorbing_reward": r_abs, "exits": int(np.count_nonzero(ro.terminated)),
                  **{f"rollout_{k}": v for k, v in speed_census(ro.next_obs, self.speed_col).items()},
                  **self.expert_census,
                  "entropy": up.get("entropy"), "kl": up.get("kl"),
@@ -367,6 +427,8 @@ class AdversarialTrainer:
         obs = np.asarray(apply_encoding(np.asarray(obs, dtype=np.float32),
                                         self.algo.policy.encoding), dtype=np.float32)
         z = self.std(torch.tensor(obs))  # a copy: demos are read-only
+        if self.absorbing:  # a state in the network: indicator 0
+            z = torch.cat([z, torch.zeros((len(z), 1))], dim=1)
         if isinstance(self.disc, AIRLDiscriminator):
             return self.disc.reward(z).numpy()
         if act is None:
@@ -427,10 +489,12 @@ class AdversarialParams:
     """Simulation steps of adversarial training; 0 spends the profile's whole sim_steps budget."""
     exit_value: str = "bootstrap"
     """Value after a vehicle leaves the network, for the generator's advantages: "bootstrap"
-    (V of its last state, as if it kept driving) or "zero" (a true terminal). Bootstrap is the
-    default because the surrogate reward is learned: with "zero" a discriminator that wins
-    makes the per-step reward negative, so leaving the network early pays (the termination
-    bias of Kostrikov et al. 2019; see benchmark/learners/ps_trpo.py and NOTES.md)."""
+    (V of its last state, as if it kept driving), "zero" (a true terminal) or "absorbing"
+    (DAC's absorbing state, whose reward the discriminator learns; module docstring).
+    Bootstrap is the default because the surrogate reward is learned: with "zero" a
+    discriminator that wins makes the per-step reward negative, so leaving the network early
+    pays (the termination bias of Kostrikov et al. 2019; see benchmark/learners/ps_trpo.py
+    and NOTES.md)."""
     action: str = "accel"
     """Action parameterisation (benchmark/learners/action.py): "accel" (default: an
     acceleration; a stopped vehicle can hold exactly 0), "speed" (the next-step speed itself,
@@ -453,6 +517,10 @@ class AdversarialParams:
     measurements."""
 
 
+#: The values of ``AdversarialParams.exit_value``.
+EXIT_VALUES = ("bootstrap", "zero", "absorbing")
+
+
 def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
     """Fit a GAIL- or AIRL-style method from its Params (see ma_gail.py / ps_airl.py).
 
@@ -461,8 +529,10 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
     of the training simulation is charged to the run).
     """
     p = method.params
-    if p.exit_value not in ("bootstrap", "zero"):
-        raise ValueError(f"exit_value must be 'bootstrap' or 'zero', got {p.exit_value!r}")
+    if p.exit_value not in EXIT_VALUES:
+        raise ValueError(f"exit_value must be one of {', '.join(map(repr, EXIT_VALUES))}, "
+                         f"got {p.exit_value!r}")
+    absorbing = p.exit_value == "absorbing"
     demos = ctx.demos
     check_features(p.features)
     n_lanes = len(demos.meta["lane_ids"])
@@ -490,14 +560,16 @@ def fit_adversarial(method: Any, ctx: Any, kind: str) -> AdversarialTrainer:
         algo.policy.norm.update(bc_obs)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(ctx.seed)
+        width = obs_dim + int(absorbing)  # the absorbing indicator
         if kind == "airl":
-            disc: Discriminator = AIRLDiscriminator(obs_dim, tuple(p.hidden), p.gamma)
+            disc: Discriminator = AIRLDiscriminator(width, tuple(p.hidden), p.gamma)
         else:
-            disc = GAILDiscriminator(obs_dim, tuple(p.hidden))
+            disc = GAILDiscriminator(width, tuple(p.hidden))
     trainer = AdversarialTrainer(algo, disc, ExpertTransitions(demos, algo.policy),
                                  AdversarialConfig(p.disc_epochs, p.batch_size, p.lr,
                                                    tuple(p.hidden), p.gamma,
-                                                   p.disc_grad_penalty), seed=ctx.seed,
+                                                   p.disc_grad_penalty, absorbing),
+                                 seed=ctx.seed,
                                  feasible=make_window(obs_dim, ctx.task.dynamics,
                                                       ctx.task.step_length, v_max))
     env = policy_env(algo.policy, encoded_env(ctx.make_env(), algo.policy.encoding))
@@ -517,8 +589,11 @@ def save_adversarial(trainer: AdversarialTrainer, folder: Any) -> None:
                              std_mean=trainer.std.mean, std_std=trainer.std.std),
                folder / "model.pt")
     if isinstance(trainer.disc, AIRLDiscriminator):
+        # absorbing: the reward net reads one more column, the absorbing indicator (0 for
+        # a state in the network).
         torch.save({"reward_net": trainer.disc.reward_net.state_dict(),
-                    "std_mean": trainer.std.mean, "std_std": trainer.std.std},
+                    "std_mean": trainer.std.mean, "std_std": trainer.std.std,
+                    "absorbing": trainer.absorbing},
                    folder / "reward.pt")
 
 

@@ -41,7 +41,10 @@ Remedies belong to the adversarial method: learn an absorbing-state reward (DAC)
 learned reward, or treat exits as truncations. The last is exposed here as
 ``terminal_value="bootstrap"`` (use ``V(next_obs)`` after exit too, i.e. the value of "keeping
 driving"), which removes the exit-timing incentive at the price of ignoring the real end of
-the vehicle's trip. The choice is made by the adversarial core, not by this optimiser.
+the vehicle's trip. ``terminal_value="absorbing"`` takes the value after an exit from the
+rollout (``Rollout.exit_value``): the adversarial core sets it to the learned reward of an
+absorbing state forever, ``r_abs / (1 - gamma)`` (DAC). The choice is made by the adversarial
+core, not by this optimiser.
 
 **Observation normalisation.** The collector folds every step's raw observations into the
 policy's :class:`~benchmark.learners.nets.RunningNorm` *before* acting, so even the first rollout sees
@@ -252,7 +255,7 @@ class PSTRPOConfig:
     """Hidden widths of actor and critic (paper: FC(32), FC(32), ReLU)."""
     normalize_advantage: bool = True
     """Standardise advantages over the rollout before the surrogate (as sb3-contrib does)."""
-    terminal_value: Literal["zero", "bootstrap"] = "zero"
+    terminal_value: Literal["zero", "bootstrap", "absorbing"] = "zero"
     """Value after an agent leaves the network: 0 (true terminal) or V(next_obs); see module doc."""
     ent_coef: float = 0.0
     """Weight of the mean action entropy added to the TRPO surrogate (0: plain TRPO, as the
@@ -318,6 +321,8 @@ class Rollout:
         episodes_done: Episodes that ended during this rollout.
         env_seconds: Time spent in ``env.reset`` / ``env.step``.
         net_seconds: Time spent in policy forwards.
+        exit_value: Value after an exit, for ``terminal_value="absorbing"`` (set by the
+            caller before :meth:`PSTRPO.update`; the adversarial core's absorbing state).
     """
 
     obs: np.ndarray
@@ -336,6 +341,7 @@ class Rollout:
     episodes_done: int
     env_seconds: float
     net_seconds: float
+    exit_value: float = 0.0
 
     def __len__(self) -> int:
         return int(self.actions.shape[0])
@@ -516,12 +522,14 @@ def compute_gae(
     *,
     gamma: float,
     gae_lambda: float,
-    terminal_value: Literal["zero", "bootstrap"] = "zero",
+    terminal_value: Literal["zero", "bootstrap", "absorbing"] = "zero",
+    exit_value: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """GAE(gamma, lambda) along each agent's own sequence of transitions.
 
     ``delta_i = r_i + gamma * V'_i - V(s_i)`` where ``V'_i = V(next_obs_i)``, except that
-    ``V'_i = 0`` for a terminated transition when ``terminal_value == "zero"``. The recursion
+    ``V'_i = 0`` for a terminated transition when ``terminal_value == "zero"``, and
+    ``V'_i = exit_value`` when it is ``"absorbing"``. The recursion
     ``A_i = delta_i + gamma * lambda * A_next(i)`` follows ``next_index`` and stops (``A = delta``)
     wherever the sequence ends (terminal or cut), so no credit flows between agents or lives.
 
@@ -534,7 +542,8 @@ def compute_gae(
         step_index: ``[T]`` non-decreasing env-step index (transitions are time-ordered).
         gamma: Discount.
         gae_lambda: GAE lambda.
-        terminal_value: "zero" or "bootstrap" (see module docstring).
+        terminal_value: "zero", "bootstrap" or "absorbing" (see module docstring).
+        exit_value: The value after an exit under ``"absorbing"``.
 
     Returns:
         ``(advantages, returns)``, each ``[T]`` float64, with ``returns = advantages + values``.
@@ -543,6 +552,8 @@ def compute_gae(
     nv = next_values.astype(np.float64)
     if terminal_value == "zero":
         nv = np.where(terminated, 0.0, nv)
+    elif terminal_value == "absorbing":
+        nv = np.where(terminated, float(exit_value), nv)
     delta = rewards.astype(np.float64) + gamma * nv - values.astype(np.float64)
     adv = np.zeros(T, dtype=np.float64)
     if T == 0:
@@ -783,6 +794,7 @@ class PSTRPO:
             gamma=cfg.gamma,
             gae_lambda=cfg.gae_lambda,
             terminal_value=cfg.terminal_value,
+            exit_value=ro.exit_value,
         )
         adv = torch.as_tensor(adv_np, dtype=torch.float32)
         if cfg.normalize_advantage:

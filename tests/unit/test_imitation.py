@@ -5,6 +5,7 @@ what its discriminator sees, the queryable experts and BC-DAgger's aggregation.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -140,6 +141,44 @@ def test_adversarial_fit_keeps_the_demonstration_statistics(toy_ctx: FitContext)
     obs = encode(_rows(2, speed=2.0), M, params.features)
     seen = trainer._effective(np.array([11.0, 0.0], dtype=np.float32), obs)
     assert np.allclose(seen, [4.0, 0.0])
+
+
+@pytest.mark.parametrize("kind", ["gail", "airl"])
+def test_absorbing_states_at_exits(toy_ctx: FitContext, kind: str) -> None:
+    """With exit_value="absorbing" the discriminator reads an absorbing indicator: an exit's
+    next state is the absorbing state, one absorbing row follows per exit (for the expert's
+    draws and the policy's rollout alike), and the generator values an exit at the learned
+    absorbing reward over (1 - gamma)."""
+    params = AdversarialParams(bc_epochs=1, update_period=10, disc_epochs=1, generator_epochs=1,
+                               exit_value="absorbing")
+    log: list[dict[str, Any]] = []
+    # A fresh budget (the module's context is shared) and a log to read.
+    ctx = dataclasses.replace(toy_ctx, sim_steps_used=0, log=log.append)
+    trainer = fit_adversarial(SimpleNamespace(params=params), ctx, kind)
+    x = trainer.expert
+    exits = np.flatnonzero(x.terminal)
+    assert trainer.absorbing and trainer.n_expert_exits == len(exits) > 0
+    width = x.obs.shape[1] + 1
+    e = len(exits[:2])  # exit rows first, then 3 rows in the network, then 2 absorbing
+    rows = np.r_[exits[:2], np.flatnonzero(~x.terminal)[:3]]
+    z, a, zn, t, logp = trainer._batch(x.obs[rows], x.act[rows], x.next_obs[rows],
+                                       x.terminal[rows], absorbing_rows=2)
+    n = e + 5
+    assert z.shape == zn.shape == (n, width) and a.shape == t.shape == logp.shape == (n,)
+    assert not t.any()  # what follows an exit is learned, never cut to 0
+    assert (z[:e + 3, -1] == 0).all() and (z[e + 3:, -1] == 1).all()  # the indicator
+    assert (zn[:e] == trainer.z_absorbing).all() and (zn[e:e + 3, -1] == 0).all()
+    assert (z[e + 3:] == trainer.z_absorbing).all() and (zn[e + 3:] == trainer.z_absorbing).all()
+    assert (a[e + 3:] == 0).all() and (logp[e + 3:] == 0).all()
+    # Expert draws: the absorbing share is the expert's exits among its transitions + exits.
+    draw = trainer._expert_batch(20000)
+    share = float((draw[0][:, -1] == 1).float().mean())
+    assert share == pytest.approx(len(exits) / (len(x) + len(exits)), abs=0.02)
+    # The learned reward of states in the network reads indicator 0 (the right width).
+    assert trainer.state_reward(toy_ctx.demos.obs[:4]).shape == (4,)
+    iters = [row for row in log if row.get("phase") == "adversarial"]
+    assert iters and all(np.isfinite(row["absorbing_reward"]) for row in iters)
+    assert iters[-1]["absorbing_reward"] == pytest.approx(trainer.absorbing_reward(), abs=1e-6)
 
 
 # -- queryable experts and DAgger ----------------------------------------------------------------

@@ -260,6 +260,12 @@ def test_gae_runs_per_agent_and_handles_terminal_and_cut() -> None:
     adv_b, _ = compute_gae(r, v, vn, term, nxt, step, gamma=g, gae_lambda=lam, terminal_value="bootstrap")
     assert adv_b[5] == pytest.approx(2.0 + g * 11.0 - 0.9)
     assert np.allclose(adv_b[a_idx], _gae_reference(r[a_idx], v[a_idx], vn[a_idx], term[a_idx], g, lam, True))
+    # Absorbing: the value after the exit is the one given (DAC's r_abs / (1 - gamma)); the
+    # other agents' sequences are untouched.
+    adv_a, _ = compute_gae(r, v, vn, term, nxt, step, gamma=g, gae_lambda=lam,
+                           terminal_value="absorbing", exit_value=-30.0)
+    assert adv_a[5] == pytest.approx(2.0 + g * -30.0 - 0.9)
+    assert np.allclose(adv_a[b_idx + c_idx], adv[b_idx + c_idx])
 
 
 def test_collect_links_agents_masks_and_continues_episode() -> None:
