@@ -28,7 +28,11 @@
 #   metrics     names from benchmark/metric_registry.py; `primary` ranks methods.
 #   profiles    smoke (seconds, "does it run"), ci (the regression run), paper (full scale):
 #                 horizon    simulated seconds used for demonstrations and evaluation
-#                 seeds      repetitions
+#                 seeds      repetitions. paper: 9, the fewest with which a paper table's claims
+#                            can hold: each is an exact sign-flip test over the seeds (smallest
+#                            p 2^-n), Holm-corrected over the table's family of about 20
+#                            claims (2^-9 < 0.05 / 20 < 2^-8; benchmark/report/paired.py).
+#                            Runs go seed by seed: `run --reps 3` is a cheaper first look.
 #                 sim_steps  simulator steps a method may spend training: the one budget
 #                            shared by calibration trials and learner rollouts
 #                 wall_time  seconds one run (one method, one repetition) may take
@@ -59,7 +63,7 @@ defaults:
   profiles:
     smoke: {horizon: 60,   seeds: 1, sim_steps: 300,    wall_time: 60}
     ci:    {horizon: 300,  seeds: 2, sim_steps: 3000,   wall_time: 45}
-    paper: {horizon: 3600, seeds: 3, sim_steps: 500000, wall_time: 36000}
+    paper: {horizon: 3600, seeds: 9, sim_steps: 500000, wall_time: 36000}
 
 tasks:
   # ---- Paper Table 1: trajectory imitation (RMSE of position and speed) -----------------

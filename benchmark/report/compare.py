@@ -507,7 +507,8 @@ def claims_text(tables: tuple[ComparisonTable, ...]) -> str:
              "# Verdicts: holds (corrected p < 0.05) | reversed (the other way, p < 0.05) | "
              "inconclusive (with the seeds",
              "# the effect would need) | not measured. With n seeds the smallest p is 2^-n: "
-             "3 seeds can never reach 0.05.", ""]
+             "3 seeds can never reach 0.05,", "# and a table's ~20 claims need 9 (the paper "
+             "profile's seeds) to hold after Holm.", ""]
     for t in tables:
         lines.append(f"## Table {t.number} ({t.paper_label}): {t.counts_text}")
         lines += [f"Table {t.number}: {c.text}" for c in t.claims]

@@ -62,3 +62,17 @@ def test_seeds_needed() -> None:
     assert noisy is not None and seeds_needed(noisy, 1) >= 5
     other_way = paired_test({0: 2.0, 1: 3.0}, {0: 1.0, 1: 1.0}, "min")
     assert other_way is not None and seeds_needed(other_way, 1) == 0
+
+
+def test_nine_seeds_decide_a_paper_tables_family_and_eight_do_not() -> None:
+    """The paper profile's 9 seeds (tasks.yaml): a table's ~20 claims can all hold after
+    Holm when every seed agrees; with 8 none can."""
+    assert seeds_needed(paired_test({i: 0.0 for i in range(3)}, {i: 1.0 for i in range(3)},
+                                    "min"), 20) == 9
+    for n, holds in ((9, True), (8, False)):
+        tests = [paired_test({i: 0.0 for i in range(n)}, {i: 1.0 + i + k for i in range(n)},
+                             "min") for k in range(20)]
+        assert all(t is not None and t.p_better == 2.0 ** -n for t in tests)
+        corrected = holm([t.p_better for t in tests if t is not None])
+        assert all(c < 0.05 for c in corrected) is holds
+        assert any(c < 0.05 for c in corrected) is holds

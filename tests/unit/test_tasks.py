@@ -180,7 +180,9 @@ def test_real_file_profiles(registry: TaskRegistry) -> None:
         assert (10 if task.expert == "ngsim" else 30) <= smoke.horizon <= 60
         assert smoke.seeds == 1
         assert ci.seeds == 2 and ci.horizon <= 300
-        assert paper.seeds == 3
+        # The fewest seeds with which a paper table's ~20 claims can hold after Holm
+        # (benchmark/report/paired.py; test_paired checks seeds_needed says so).
+        assert paper.seeds == 9
         if task.dataset in ("hz1", "hz2", "hz3", "gd"):
             assert paper.horizon == 3600
         assert smoke.sim_steps <= ci.sim_steps <= paper.sim_steps
