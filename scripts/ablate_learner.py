@@ -71,8 +71,14 @@ def _airl_report(trainer, demos) -> None:
             b = trainer._batch(o, np.asarray(a, dtype=np.float32), on, term)
             print(f"  action {name:10s}: logit {trainer.disc.logit(*b).mean():7.2f}, "
                   f"log pi {b[4].mean():7.2f}")
+        if getattr(trainer, "absorbing", False):
+            print(f"  absorbing state: policy reward {trainer.absorbing_reward():7.2f} "
+                  f"(an exit is worth it / (1 - gamma))")
         if hasattr(trainer.disc, "reward"):
-            r = trainer.disc.reward(trainer.std(torch.tensor(o))).numpy()
+            z = trainer.std(torch.tensor(o))
+            if getattr(trainer, "absorbing", False):  # states in the network: indicator 0
+                z = torch.cat([z, torch.zeros((len(z), 1))], dim=1)
+            r = trainer.disc.reward(z).numpy()
             for lo, hi in [(0, 0.5), (0.5, 4), (4, 8), (8, 99)]:
                 s = (v >= lo) & (v < hi)
                 if s.any():
