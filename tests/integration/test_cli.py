@@ -20,7 +20,7 @@ from helpers import cli, file_bytes
 
 from benchmark.cli import build_parser
 from benchmark.results import METRIC_COLUMNS
-from benchmark.tasks import DEFAULT_TASKS_PATH
+from benchmark.tasks import DEFAULT_TASKS_PATH, load_tasks
 
 PROFILE = "smoke"
 PROFILES = ("smoke", "ci", "paper")
@@ -169,12 +169,14 @@ def test_reps_plans_the_first_repetitions_with_the_seeds_of_a_full_plan(tmp_path
         proc = cli("run", "--profile", "paper", "--tasks", "hz3/trajectory-v0", "--methods",
                    "Expert", "--results", str(tmp_path / "r"), "--dry-run", *extra)
         assert proc.returncode == 0, proc.stderr
-        return dict(re.findall(r"^\w+\s+(\S+)\s+seeds=(\{.*\})$", proc.stdout, re.M))
+        # Each line: state, run id, seeds, then the run's cost estimate.
+        return dict(re.findall(r"^\w+\s+(\S+)\s+seeds=(\{[^}]*\})", proc.stdout, re.M))
 
     full, first = grid(), grid("--reps", "1")
-    assert len(full) == 3 and list(first) == ["paper/hz3/trajectory-v0/Expert/rep0"]
+    paper_seeds = load_tasks().get("hz3/trajectory-v0").profile("paper").seeds
+    assert len(full) == paper_seeds and list(first) == ["paper/hz3/trajectory-v0/Expert/rep0"]
     assert first.items() <= full.items()  # same run ids, same seeds: resumable into the full grid
-    assert grid("--reps", "9") == full
+    assert grid("--reps", str(paper_seeds + 3)) == full  # more than the profile has: all of it
     bad = cli("run", "--tasks", "tiny/*", "--reps", "0", "--dry-run")
     assert bad.returncode == 2 and "--reps must be a whole number >= 1" in bad.stderr
 

@@ -17,6 +17,7 @@ renders it with ``python -m benchmark report`` -- the command ``nox -s tables`` 
 
 from __future__ import annotations
 
+import html as html_mod
 import json
 import math
 import os
@@ -113,8 +114,13 @@ def test_every_relative_link_resolves(site: dict[str, Any]) -> None:
 
 def test_task_page_shows_cost_and_command(site: dict[str, Any]) -> None:
     html = site["files"]["tasks/tiny-trajectory-v0.html"].decode()
-    assert ("<code>python -m benchmark run --profile smoke --tasks &#39;tiny/trajectory-v0&#39; "
-            "--methods &#39;CFM-default&#39;</code>") in html
+    # The manifest's own reproduce command (its rep, results folder and --force), escaped.
+    man = json.loads((site["results"] / PROFILE / "tiny__trajectory-v0" / "CFM-default" / "rep0"
+                      / "manifest.json").read_text())
+    assert man["command"] == ("python -m benchmark run --profile smoke --tasks "
+                              "tiny/trajectory-v0 --methods CFM-default --rep 0 --results "
+                              f"{site['results']} --force")
+    assert f"<code>{html_mod.escape(man['command'])}</code>" in html
     assert re.search(r'<span class="cost">[0-9.]+ s, [0-9,]+ steps, [0-9,]+ veh-steps/s</span>',
                      html)
     assert '<img src="tiny-trajectory-v0/position_time.svg"' in html
