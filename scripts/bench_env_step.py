@@ -76,7 +76,7 @@ def controlled(sc, route_file: Path, seed: int, horizon: float, table: np.ndarra
     return dt, sim.stats.vehicle_steps, sim.time_in_sumo, sim.stats.collisions
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--dataset", default="gd")
     ap.add_argument("--horizon", type=float, default=1200.0, help="simulated seconds per run")
@@ -85,7 +85,7 @@ def main() -> int:
     ap.add_argument("--control", default="both", choices=["both", "direct", "ceiling"],
                     help="which control's step to time against SUMO's own (default: both)")
     ap.add_argument("--json", default=".benchmarks/env_step.json", help="where to save the figures")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     sc = build(args.dataset)
     rf = expert_route_file(sc, get_expert("idm"))
     table = expert_actions(sc, rf, args.seed, args.horizon)

@@ -42,7 +42,7 @@ from benchmark.learners.ps_trpo import PSTRPO, PSTRPOConfig  # noqa: E402
 from benchmark.tasks import load_tasks  # noqa: E402
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--dataset", default="gd")
     ap.add_argument("--steps", type=int, default=200, help="environment steps of each measurement")
@@ -54,7 +54,7 @@ def main() -> int:
                          "the plugin's, 'kinematic'; 'all' is the raw observation with the lane "
                          "one-hot, the paper's input)")
     ap.add_argument("--json", default=".benchmarks/learner.json")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     torch.set_num_threads(1)
     task = load_tasks().get(f"{args.dataset}/trajectory-v0")
     prof = task.profile("ci").model_copy(update={"horizon": args.horizon})
