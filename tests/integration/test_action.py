@@ -211,6 +211,19 @@ def test_ablation_script_fits_evaluates_and_reports(capsys) -> None:
 
 
 @pytest.mark.sumo
+def test_noisy_oracle_script_scores_idm_obs_with_added_one_step_error(capsys) -> None:
+    """scripts/noisy_oracle.py: IDM-obs with noise of a chosen one-step error, closed loop."""
+    mod = _load_script("noisy_oracle")
+    assert mod.main(["--task", "tiny/trajectory-v1", "--horizon", "60", "--mae", "0", "0.2",
+                     "--seeds", "2"]) == 0
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if "added MAE" in ln]
+    assert len(lines) == 2
+    clean, noisy = (float(ln.split("one-step MAE ")[1].split(";")[0]) for ln in lines)
+    assert noisy > clean  # the noise is there, and measured on the demonstrations
+    assert lines[1].count(",") >= 2  # one RMSE per noise seed
+
+
+@pytest.mark.sumo
 def test_adversarial_diagnostics_carry_the_rollout_census(tiny_scenario, tmp_path: Path) -> None:
     """Every adversarial iteration logs the share of stopped vehicles and the mean speed of its
     rollout beside the expert's (the census that shows a generator that never waits)."""
