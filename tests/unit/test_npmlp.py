@@ -316,7 +316,8 @@ def _rollout(rng: np.random.Generator, n: int) -> _Rollout:
     return _Rollout(obs=obs, actions=rng.uniform(0, 10, n).astype(np.float32),
                     next_obs=rng.normal(size=(n, OBS_DIM)).astype(np.float32),
                     rewards=rng.normal(size=n), terminated=rng.uniform(size=n) < 0.1,
-                    next_index=nxt, step_index=np.arange(n), logp=np.zeros(n, np.float32))
+                    next_index=nxt, step_index=np.arange(n), logp=np.zeros(n, np.float32),
+                    exit_value=0.0)  # Rollout's field (terminal_value="absorbing" reads it)
 
 
 def test_ps_trpo_update_numpy_and_torch_paths_agree(monkeypatch: pytest.MonkeyPatch) -> None:
