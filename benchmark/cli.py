@@ -96,22 +96,41 @@ def cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_scenarios(args: argparse.Namespace) -> int:
-    from benchmark.datasets import DATASETS, get_dataset
+def _scenario_specs(args: argparse.Namespace) -> list[Any]:
+    """The datasets ``scenarios`` shows: the ids and paths named (a path is a CityFlow or
+    SUMO folder or file, :func:`benchmark.userdata.spec_from_path`), else every shipped
+    dataset and every one the ``--tasks-file`` declares."""
+    from benchmark.datasets import all_datasets, find_dataset, get_dataset
+    from benchmark.userdata import spec_from_path
 
-    for name in args.datasets or []:
-        get_dataset(name)  # an unknown id is an error with suggestions, not an empty listing
+    if args.tasks_file:
+        _registry(args)  # registers the datasets the file declares
+    if not args.datasets:
+        return list(all_datasets().values())
+    specs = []
+    for name in args.datasets:
+        known = find_dataset(name)
+        if known is not None:
+            specs.append(known)
+        elif Path(name).exists() and ("/" in name or Path(name).is_dir() or "." in name):
+            specs.append(spec_from_path(Path(name)))
+        else:
+            get_dataset(name)  # an unknown id is an error with suggestions, not an empty listing
+    return specs
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
     rows = []
     ok = True
-    for ds in DATASETS.values():
-        if args.datasets and ds.id not in args.datasets:
-            continue
+    for ds in _scenario_specs(args):
         row: dict[str, Any] = {"id": ds.id, "paper": ds.paper_name or "-",
-                               "description": ds.description}
+                               "description": ds.description or ds.source}
+        if ds.user and ds.description:
+            row["source"] = ds.source
         if args.build or args.validate:
             from benchmark.env.make import build, validate
 
-            sc = build(ds.id, force=args.force)
+            sc = build(ds, force=args.force)
             row.update({k: sc.summary[k] for k in ("vehicles", "lanes", "signals", "roads")})
             row["folder"] = str(sc.folder)
             if args.validate:
@@ -126,6 +145,8 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
         counts = (f" vehicles={r['vehicles']} lanes={r['lanes']} signals={r['signals']}"
                   if "vehicles" in r else "")
         print(f"{r['id']:5s} {r['paper']:5s} {r['description']}{counts}")
+        if "source" in r:
+            print(f"      {r['source']}")
         if "validation" in r:
             v = r["validation"]
             status = "OK" if v["ok"] else "PROBLEMS: " + "; ".join(v["problems"])
@@ -532,7 +553,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_list)
 
     s = sub.add_parser("scenarios", help="list the datasets; --build converts them to SUMO, --validate drives them")
-    s.add_argument("datasets", nargs="*", help="dataset ids (default: all)")
+    s.add_argument("datasets", nargs="*",
+                   help="dataset ids (default: all, with those --tasks-file declares), or paths: "
+                        "a CityFlow folder or roadnet .json, a SUMO folder or .net.xml")
     s.add_argument("--build", action="store_true", help="convert to SUMO (cached) and show counts")
     s.add_argument("--validate", action="store_true",
                    help="also run SUMO's own model until every vehicle arrived: no teleports, no "
@@ -651,6 +674,7 @@ def main(argv: list[str] | None = None) -> int:
 
         # Through the environment, so spawned workers (and Ray workers started here) see it.
         os.environ["LEARNSIM_NGSIM_CSV"] = str(Path(args.ngsim_csv).resolve())
+    from benchmark.convert import ConversionError
     from benchmark.datasets import DatasetError
     from benchmark.ngsim import NgsimDataMissing
     from benchmark.plugins import PluginError
@@ -662,6 +686,6 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except (TaskConfigError, PluginError, DatasetError, SumoUnavailableError,
-            BackendError, NgsimDataMissing, ReportError) as exc:
+            BackendError, NgsimDataMissing, ReportError, ConversionError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -1,16 +1,28 @@
-"""Dataset registry: the CityFlow scenarios shipped in ``datasets/``, with checksums.
+"""Dataset registry: the CityFlow scenarios shipped in ``datasets/``, with checksums, and the
+datasets a user's task file declares.
 
-Each dataset is a CityFlow roadnet plus flow file copied byte for byte from a public source
-(see the PROVENANCE.md beside each). Files are verified by sha256 whenever they are loaded, so
-a silently edited or truncated file is caught before it can change a result.
+Each shipped dataset is a CityFlow roadnet plus flow file copied byte for byte from a public
+source (see the PROVENANCE.md beside each). Files are verified by sha256 whenever they are
+loaded, so a silently edited or truncated file is caught before it can change a result.
+
+A user's dataset (:mod:`benchmark.userdata`: a CityFlow folder or a native SUMO scenario
+declared under ``datasets:`` in a task file) joins :data:`USER_DATASETS` when that file is
+loaded; :func:`get_dataset` and :func:`all_datasets` see both, :data:`DATASETS` stays the
+shipped registry only. Its checksums are recorded on its first build (in the task file's lock
+file) and verified on every build after, as a shipped dataset's are.
 """
 
 from __future__ import annotations
 
 import difflib
+import fcntl
 import hashlib
+import json
+import os
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 #: Root of the repository's embedded data (``<repo>/datasets``).
 DATA_ROOT = Path(__file__).resolve().parent.parent / "datasets"
@@ -36,6 +48,19 @@ class DatasetSpec:
         simulator: ``"sumo"`` (CityFlow files converted to SUMO), or ``"toy"``: ``roadnet`` is
             a toy network and ``flow`` a SUMO route file, simulated by the pure-numpy test
             double :mod:`benchmark.env.toy` (never a benchmark result).
+        format: What the files are: ``"cityflow"`` (roadnet + flow, converted by
+            :mod:`benchmark.convert`) or ``"sumo"`` (a native SUMO scenario: ``roadnet`` is
+            the net, ``flow`` the first route file; :mod:`benchmark.native`).
+        root: Absolute folder the file names are relative to; "" for a shipped dataset
+            (``datasets/<folder>``).
+        routes: A native SUMO scenario's further route files, after ``flow``.
+        additional: A native SUMO scenario's additional files (vehicle types, detectors,
+            signal programs ...), loaded in this order by every simulation.
+        signals: A native SUMO scenario's signal program file ("" for the net's own), loaded
+            after ``additional`` so its programs are the ones that run.
+        declared_in: ``file:line`` of a user's declaration ("" for a shipped dataset).
+        lock_file: Where a user's dataset records its checksums on first build ("": nowhere,
+            e.g. a folder given directly to ``scenarios PATH``; then nothing is pinned).
     """
 
     id: str
@@ -47,11 +72,37 @@ class DatasetSpec:
     description: str = ""
     source: str = ""
     simulator: str = "sumo"
+    format: str = "cityflow"
+    root: str = ""
+    routes: tuple[str, ...] = ()
+    additional: tuple[str, ...] = ()
+    signals: str = ""
+    declared_in: str = ""
+    lock_file: str = ""
+
+    @property
+    def user(self) -> bool:
+        """True for a dataset declared in a task file (not shipped with the benchmark)."""
+        return bool(self.root)
 
     @property
     def path(self) -> Path:
         """Absolute folder of the dataset."""
-        return DATA_ROOT / self.folder
+        return Path(self.root) if self.root else DATA_ROOT / self.folder
+
+    def file_names(self) -> list[str]:
+        """Every input file, relative to :attr:`path`, in load order (net or roadnet first)."""
+        names = [self.roadnet, self.flow, *self.routes, *self.additional]
+        return names + ([self.signals] if self.signals else [])
+
+    def to_manifest(self) -> dict[str, Any]:
+        """What a run's manifest records of its dataset: id, format, where it was read from
+        (absolute paths), its checksums and, for a user's dataset, its declaration."""
+        return {"id": self.id, "format": self.format, "user": self.user,
+                "source": str((self.path / self.roadnet).resolve().parent),
+                "files": {n: str((self.path / n).resolve()) for n in self.file_names()},
+                "sha256": {n: sha256_file(self.path / n) for n in self.file_names()},
+                "declared_in": self.declared_in or None}
 
     @property
     def roadnet_path(self) -> Path:
@@ -73,6 +124,8 @@ class DatasetSpec:
             DatasetError: if a file is missing or its checksum differs, naming the file, both
                 hashes and what to do.
         """
+        if self.user:
+            return _verify_user(self)
         seen: dict[str, str] = {}
         for name, expected in self.sha256.items():
             p = self.path / name
@@ -180,18 +233,124 @@ DATASETS: dict[str, DatasetSpec] = {
 }
 
 
+#: Datasets declared by the task files loaded in this process (id -> spec); filled by
+#: :func:`register_user_dataset` when a task file with ``datasets:`` is loaded. A worker
+#: process loads its run's task file first, so it sees the same declarations.
+USER_DATASETS: dict[str, DatasetSpec] = {}
+
+
+def register_user_dataset(spec: DatasetSpec) -> None:
+    """Make a user's dataset known to :func:`get_dataset` (a later declaration of the same
+    id, from the task file loaded last, replaces an earlier one).
+
+    Raises:
+        DatasetError: if the id is a shipped dataset's.
+    """
+    if spec.id in DATASETS:
+        raise DatasetError(f"dataset id {spec.id!r} is a shipped dataset's; give yours "
+                           "another id")
+    USER_DATASETS[spec.id] = spec
+
+
+def all_datasets() -> dict[str, DatasetSpec]:
+    """The shipped datasets, then the user's (in declaration order)."""
+    return {**DATASETS, **USER_DATASETS}
+
+
+def find_dataset(dataset_id: str) -> DatasetSpec | None:
+    """A shipped or user dataset by id, or None."""
+    return DATASETS.get(dataset_id) or USER_DATASETS.get(dataset_id)
+
+
 def get_dataset(dataset_id: str) -> DatasetSpec:
     """Look up a dataset by id, with a "did you mean" hint.
 
     Raises:
         DatasetError: for an unknown id.
     """
+    found = find_dataset(dataset_id)
+    if found is not None:
+        return found
+    known = list(all_datasets())
+    close = difflib.get_close_matches(dataset_id, known, n=3)
+    hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+    raise DatasetError(
+        f"unknown dataset {dataset_id!r}.{hint} Known datasets: "
+        f"{', '.join(known)}. A dataset of your own is declared under `datasets:` in a "
+        f"task file (README, \"Adding a scenario\"), or built directly with "
+        f"`python -m benchmark scenarios PATH --build`."
+    )
+
+
+def _read_lock(f: Any, lock: Path) -> dict[str, Any]:
+    f.seek(0)
+    text = f.read()
+    if not text.strip():
+        return {"schema": 1, "datasets": {}}
     try:
-        return DATASETS[dataset_id]
-    except KeyError:
-        close = difflib.get_close_matches(dataset_id, list(DATASETS), n=3)
-        hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
-        raise DatasetError(
-            f"unknown dataset {dataset_id!r}.{hint} Known datasets: "
-            f"{', '.join(DATASETS)}."
-        ) from None
+        data = json.loads(text)
+        if not isinstance(data.get("datasets"), dict):
+            raise ValueError("no 'datasets' mapping")
+    except (ValueError, AttributeError) as exc:
+        raise DatasetError(f"{lock}: not a LearnSim Bench lock file ({exc}); delete it and "
+                           "the next build records every dataset's checksums anew") from None
+    return data
+
+
+def _verify_user(spec: DatasetSpec) -> dict[str, str]:
+    """Check a user's dataset against its pinned or recorded checksums; record them on its
+    first build (in its lock file). Files added to a declaration are recorded when first
+    seen; a recorded file whose content changed is an error.
+
+    Returns:
+        File name (relative to the dataset's folder) -> sha256 read.
+
+    Raises:
+        DatasetError: for a missing file or a checksum that differs, naming the file, both
+            hashes and what to do.
+    """
+    got: dict[str, str] = {}
+    for name in spec.file_names():
+        p = spec.path / name
+        if not p.is_file():
+            raise DatasetError(f"dataset {spec.id!r} ({spec.declared_in}): file {p} is missing")
+        got[name] = sha256_file(p)
+    if spec.sha256:
+        for name, expected in spec.sha256.items():
+            if got.get(name) != expected:
+                raise DatasetError(
+                    f"dataset {spec.id!r}: checksum mismatch for {spec.path / name}: the "
+                    f"declaration ({spec.declared_in}) pins sha256 {expected}, the file has "
+                    f"{got.get(name)}. Restore the file, or if the change is intended write "
+                    f"the new hash into the declaration.")
+        return got
+    if not spec.lock_file:
+        return got
+    lock = Path(spec.lock_file)
+    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+    with os.fdopen(fd, "r+", encoding="utf-8") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)  # parallel workers may build the same dataset
+        data = _read_lock(f, lock)
+        entry = data["datasets"].get(spec.id)
+        recorded: dict[str, str] = dict(entry["sha256"]) if entry else {}
+        for name, sha in got.items():
+            if name in recorded and recorded[name] != sha:
+                raise DatasetError(
+                    f"dataset {spec.id!r}: checksum mismatch for {spec.path / name}: its "
+                    f"first build recorded sha256 {recorded[name]} in {lock}, the file now "
+                    f"has {sha}. The file was changed or corrupted: restore it, or if the "
+                    f"change is intended delete the {spec.id!r} entry of {lock.name} and the "
+                    f"next build records the new checksums (earlier results were made from "
+                    f"the old file).")
+        if recorded != got:
+            data["datasets"][spec.id] = {
+                "format": spec.format, "source": str(spec.path), "sha256": got,
+                "recorded": (entry or {}).get("recorded")
+                or time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+            f.seek(0)
+            f.truncate()
+            f.write(json.dumps(data, indent=1, sort_keys=True) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+    return got
+

@@ -21,10 +21,16 @@ from benchmark.env.toy import ToySim, build_toy, validate_toy
 from benchmark.scenario import Scenario, ValidationReport, build_from_files, validate_sumo
 
 
-def build(dataset_id: str, *, force: bool = False) -> Scenario:
-    """Verify a registered dataset's checksums and return its (cached) build: SUMO's for a
-    CityFlow dataset (converted once), the toy's for a toy dataset (no SUMO needed)."""
-    spec: DatasetSpec = get_dataset(dataset_id)
+def build(dataset: str | DatasetSpec, *, force: bool = False) -> Scenario:
+    """Verify a dataset's checksums and return its (cached) build: SUMO's for a CityFlow
+    dataset (converted once), the toy's for a toy dataset (no SUMO needed).
+
+    Args:
+        dataset: A registered id (shipped, or declared by a loaded task file), or a spec
+            (:func:`benchmark.userdata.spec_from_path`).
+        force: Rebuild even if a finished build exists.
+    """
+    spec: DatasetSpec = get_dataset(dataset) if isinstance(dataset, str) else dataset
     spec.verify()
     if spec.simulator == "toy":
         # The cache root is read at call time: LEARNSIM_CACHE and tests may move it.

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmark.api import PluginError
+from benchmark.datasets import find_dataset, sha256_file
 from benchmark.experts import expert_for
 from benchmark.plugins import get_plugin
 from benchmark.protocols import get_protocol
@@ -106,6 +107,12 @@ def config_hash(task: Any, profile: str, method: str, plugin_hash: str, params: 
     key = {"task": task.config_hash(), "profile": profile, "method": method,
            "plugin": plugin_hash, "params": canonical(params), "rep": rep, "seeds": seeds,
            "eval": EVAL_VERSION, "code": run_code_hash(task)}
+    spec = find_dataset(task.dataset)
+    if spec is not None and spec.user:
+        # A shipped dataset's files are pinned in the code (its checksums), a user's only by
+        # their lock file, which the user may reset: their content keys the run, so a run of
+        # changed files is never taken for a cached one. (Shipped keys stay as they were.)
+        key["data"] = {n: sha256_file(spec.path / n) for n in spec.file_names()}
     blob = json.dumps(key, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 

@@ -29,6 +29,7 @@ import numpy as np
 from benchmark import __version__
 from benchmark import sumo as _sumo
 from benchmark.api import BudgetExceeded, FitContext
+from benchmark.datasets import get_dataset
 from benchmark.env.make import build
 from benchmark.experts import expert_for
 from benchmark.plugins import load_file, load_spec
@@ -318,6 +319,9 @@ def _run(spec: RunSpec, tmp: Path, manifest: dict[str, Any], diag: Any,
     progress.scenario = scenario
     manifest["scenario"] = {"key": scenario.key, "files": scenario.file_hashes(),
                             **scenario.summary}
+    # Where the data came from and its checksums: a user's dataset is reproduced from the
+    # task file in ``command`` (which declares it), and these say whether it is still the same.
+    manifest["dataset"] = get_dataset(task.dataset).to_manifest()
     progress.stage = "demonstrations"
     expert = expert_for(task)
     demos = expert.demonstrations(task, prof.horizon, spec.seeds["demo"], scenario=scenario)

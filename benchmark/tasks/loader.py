@@ -16,6 +16,14 @@ How the file is read:
 * Each merged task is validated by :class:`~benchmark.tasks.models.Task` (pydantic,
   ``strict``, ``extra="forbid"``), and the pydantic error ``loc`` is mapped back to the node
   it came from.
+* ``extends: builtin`` (or a path relative to the file) makes the file an extension of
+  another registry, the benchmark's own ``tasks.yaml`` for ``builtin``: its tasks come
+  after that registry's (an id defined there is an error), its ``defaults`` merge over
+  that registry's, and it takes that registry's ``base_seed``, so the shipped tasks keep
+  their seeds and results. An error in an inherited default names the file it is in.
+* ``datasets:`` declares datasets of one's own (:mod:`benchmark.userdata`), which the
+  file's tasks may then use; they are registered (:func:`benchmark.datasets.get_dataset`
+  finds them) once the whole file is valid.
 """
 
 from __future__ import annotations
@@ -30,21 +38,26 @@ from typing import Annotated, Any, Union
 import yaml
 from pydantic import BaseModel, ValidationError
 
+from benchmark.datasets import DATASETS, DatasetSpec, register_user_dataset
 from benchmark.tasks.models import (
+    DEFAULT_TASKS_PATH,
+    FILE_DATASETS,
     SUPPORTED_SCHEMA_VERSIONS,
     Task,
     TaskConfigError,
     TaskRegistry,
+    _CityflowFiles,
+    _DatasetDecl,
     _describe,
     _display_path,
     _FileHeader,
+    _SumoFiles,
     _unknown_key,
 )
+from benchmark.userdata import DeclarationError, lock_path, spec_from_declaration
 
 __all__ = ["DEFAULT_TASKS_PATH", "load_tasks"]
 
-#: The registry file shipped at the repository root.
-DEFAULT_TASKS_PATH: Path = Path(__file__).resolve().parents[2] / "tasks.yaml"
 
 
 @dataclass(frozen=True)
@@ -55,11 +68,14 @@ class _Origin:
         display: Dotted path in the file, e.g. ``defaults.profiles.ci``.
         line: 1-based line where the value starts.
         key_line: 1-based line of the key that names the value.
+        file: The file, if not the one being read (a default inherited through
+            ``extends``).
     """
 
     display: str
     line: int
     key_line: int
+    file: str = ""
 
 
 _Loc = tuple[str | int, ...]
@@ -79,16 +95,23 @@ def _line_of_offset(text: str, offset: int) -> int:
 class _Loader:
     """Reads one task file; holds what error messages need (file name, line origins)."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, chain: tuple[Path, ...] = ()) -> None:
         self.path = path
         self.file = _display_path(path)
         self.origins: dict[_Loc, _Origin] = {}
+        # The files that extend this one (to refuse an ``extends`` cycle).
+        self.chain = chain
+        # After load(): this file's defaults merged over those of the file it extends, and
+        # where each of their values was written (for the files that extend this one).
+        self.effective_defaults: dict[str, Any] = {}
+        self.default_origins: dict[_Loc, _Origin] = {}
+        self._base_defaults: dict[str, Any] = {}
 
     def error(
         self, message: str, line: int | None, field: str | None = None,
-        column: int | None = None,
+        column: int | None = None, file: str = "",
     ) -> TaskConfigError:
-        return TaskConfigError(message, self.file, line, field or None, column)
+        return TaskConfigError(message, file or self.file, line, field or None, column)
 
     # ---- YAML -------------------------------------------------------------------------
 
@@ -221,7 +244,8 @@ class _Loader:
         # The key's line, not the value's: for a block mapping or list the value starts on
         # the next line, while "profiles: missing 'paper'" belongs on the "profiles:" line.
         # For a missing key, this is the line of the mapping that lacks it.
-        return self.error(self._message(err, loc, model), origin.key_line, display)
+        return self.error(self._message(err, loc, model), origin.key_line, display,
+                          file=origin.file)
 
     @staticmethod
     def _message(err: Any, loc: _Loc, model: type[BaseModel]) -> str:
@@ -263,18 +287,127 @@ class _Loader:
             header = _FileHeader.model_validate(data)
         except ValidationError as exc:
             raise self.validation_error(exc, self.origins, _FileHeader) from None
-        if not header.tasks:
-            o = self.origins[("tasks",)]
+        base = self._base(header) if header.extends is not None else None
+        if base is None and header.base_seed is None:
+            raise self.error("missing required key 'base_seed' (or extend a registry with "
+                             "'extends: builtin', whose base_seed the file then takes)",
+                             root.line, "base_seed")
+        if base is not None and header.base_seed is not None and (
+                header.base_seed != base.base_seed):
+            o = self.origins[("base_seed",)]
+            raise self.error(
+                f"a file that extends another takes its base_seed ({base.base_seed}), so that "
+                f"its tasks keep their seeds; remove this base_seed", o.key_line, "base_seed")
+        if not header.tasks and not header.datasets:
+            o = self.origins.get(("tasks",), root)
             raise self.error("no tasks defined", o.key_line, "tasks")
         allowed = _user_fields(Task)
         for key in header.defaults:
             if key not in allowed:
                 o = self.origins[("defaults", key)]
                 raise self.error(_unknown_key(key, allowed), o.key_line, o.display)
-        tasks: dict[str, Task] = {}
-        for task_id, body in header.tasks.items():
-            tasks[task_id] = self._task(task_id, body, header.defaults)
-        return TaskRegistry(self.path, header.base_seed, header.schema_version, tasks)
+        self._merge_defaults(data.get("defaults", _MISSING), base)
+        datasets = dict(base.datasets) if base is not None else {}
+        datasets.update(self._datasets(header.datasets, base))
+        tasks: dict[str, Task] = dict(base.tasks) if base is not None else {}
+        token = FILE_DATASETS.set(tuple(datasets))
+        try:
+            for task_id, body in header.tasks.items():
+                if task_id in tasks:
+                    o = self.origins[("tasks", task_id)]
+                    raise self.error(
+                        f"task id {task_id!r} is already defined at {tasks[task_id].source}, "
+                        f"in the registry this file extends; give your task an id of its own "
+                        f"(e.g. a new -v<N>)", o.key_line, o.display)
+                tasks[task_id] = self._task(task_id, body, self.effective_defaults)
+        finally:
+            FILE_DATASETS.reset(token)
+        for spec in datasets.values():
+            register_user_dataset(spec)
+        base_seed = base.base_seed if base is not None else header.base_seed
+        assert base_seed is not None
+        return TaskRegistry(self.path, base_seed, header.schema_version, tasks,
+                            datasets=datasets, base=base)
+
+    def _base(self, header: _FileHeader) -> TaskRegistry:
+        """Load the registry ``extends`` names, keeping its effective defaults."""
+        o = self.origins[("extends",)]
+        assert header.extends is not None
+        target = (DEFAULT_TASKS_PATH if header.extends == "builtin"
+                  else self.path.parent / header.extends)
+        if not target.is_file():
+            raise self.error(f"extends {header.extends!r}: {target} is not a file; write "
+                             f"'builtin' for the benchmark's own tasks.yaml, or a task file's "
+                             f"path relative to this file", o.key_line, "extends")
+        chain = (*self.chain, self.path.resolve())
+        if target.resolve() in chain:
+            raise self.error(f"extends {header.extends!r}: {target} extends this file again "
+                             "(a cycle)", o.key_line, "extends")
+        loader = _Loader(target, chain)
+        base = loader.load()
+        # The base's defaults, under a root of their own, carrying their file for errors.
+        for loc, origin in loader.default_origins.items():
+            self.origins[("<base>", *loc)] = origin
+        self._base_defaults = loader.effective_defaults
+        return base
+
+    def _merge_defaults(self, own: Any, base: TaskRegistry | None) -> None:
+        """This file's defaults over those of the file it extends (key by key)."""
+        if base is None:
+            merged = own if isinstance(own, dict) else {}
+            origins = {loc: _Origin(o.display, o.line, o.key_line, o.file or self.file)
+                       for loc, o in self.origins.items() if loc[:1] == ("defaults",)}
+        else:
+            origins = {}
+            merged = self._merge(self._base_defaults, ("<base>", "defaults"), own,
+                                 ("defaults",), ("defaults",), origins)
+            merged = merged if isinstance(merged, dict) else {}
+            # Tasks read the merged values' origins where they read their defaults' own.
+            self.origins.update(origins)
+            origins = {loc: _Origin(o.display, o.line, o.key_line, o.file or self.file)
+                       for loc, o in origins.items()}
+        self.effective_defaults = merged
+        self.default_origins = origins
+
+    def _datasets(self, decls: dict[str, Any],
+                  base: TaskRegistry | None) -> dict[str, DatasetSpec]:
+        """The ``datasets:`` section: each entry checked and its files found."""
+        out: dict[str, DatasetSpec] = {}
+        for ds_id, body in decls.items():
+            at: _Loc = ("datasets", ds_id)
+            here = self.origins[at]
+            if ds_id in DATASETS or (base is not None and ds_id in base.datasets):
+                where = "a shipped dataset" if ds_id in DATASETS else "declared in the " \
+                    "registry this file extends"
+                raise self.error(f"dataset id {ds_id!r} is {where}; give yours another id",
+                                 here.key_line, here.display)
+            origins: dict[_Loc, _Origin] = {}
+            self._copy_origins(body, at, (), origins)
+            try:
+                decl = _DatasetDecl.model_validate(body)
+            except ValidationError as exc:
+                raise self.validation_error(exc, origins, _DatasetDecl) from None
+            for kind, model in (("cityflow", _CityflowFiles), ("sumo", _SumoFiles)):
+                value = getattr(decl, kind)
+                if isinstance(value, dict):
+                    sub: dict[_Loc, _Origin] = {}
+                    self._copy_origins(value, (*at, kind), (), sub)
+                    try:
+                        model.model_validate(value)
+                    except ValidationError as exc:
+                        raise self.validation_error(exc, sub, model) from None
+            try:
+                out[ds_id] = spec_from_declaration(
+                    ds_id, decl.model_dump(), self.path.parent,
+                    declared_in=f"{self.file}:{here.key_line}", lock_file=lock_path(self.path))
+            except DeclarationError as exc:
+                loc: _Loc = (*at, *exc.where)
+                while loc not in self.origins:
+                    loc = loc[:-1]
+                o = self.origins[loc]
+                raise self.error(exc.message, o.key_line,
+                                 ".".join(str(p) for p in (*at, *exc.where))) from None
+        return out
 
     def _check_schema_version(self, data: dict[str, Any], root: _Origin) -> None:
         # Checked before anything else: a file of another version should get one clear

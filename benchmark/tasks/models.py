@@ -23,7 +23,8 @@ import math
 import re
 import typing
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
+from contextvars import ContextVar
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -40,7 +41,7 @@ from pydantic_core import PydanticCustomError
 from benchmark.control import CONTROLS, DEFAULT_CONTROL
 
 # Only the registry dicts: importing them reads no file (checksums are verified on use).
-from benchmark.datasets import DATASETS
+from benchmark.datasets import DATASETS, USER_DATASETS, DatasetSpec
 from benchmark.experts import expert_names, experts, get_expert
 from benchmark.metric_registry import all_metrics
 from benchmark.protocols import get_protocol, protocol_names, protocols
@@ -62,6 +63,9 @@ __all__ = [
     "TaskRegistry",
     "known_datasets",
 ]
+
+#: The registry file shipped at the repository root.
+DEFAULT_TASKS_PATH: Path = Path(__file__).resolve().parents[2] / "tasks.yaml"
 
 #: ``schema_version`` values this code reads. Bump together with a migration note when the
 #: format changes incompatibly, so an old harness refuses a new file instead of misreading it.
@@ -92,13 +96,22 @@ MAX_HORIZON: float = 86_400.0
 _NO_FILE = "<tasks>"
 
 
+#: While a task file is validated: the ids of the datasets it (and the files it extends)
+#: declares, so that its tasks may use exactly those besides the shipped ones.
+FILE_DATASETS: ContextVar[tuple[str, ...] | None] = ContextVar("FILE_DATASETS", default=None)
+
+
 def known_datasets() -> tuple[str, ...]:
-    """Dataset ids a task may use: the shipped datasets plus :data:`EXTRA_DATASETS`.
+    """Dataset ids a task may use: the shipped datasets plus :data:`EXTRA_DATASETS`, plus
+    the user's: while a task file is loaded, the ones that file declares; otherwise every
+    one declared by a task file loaded in this process (:data:`benchmark.datasets.USER_DATASETS`).
 
     Computed on each call (not frozen at import) so a dataset registered later, e.g. when
     "tiny" moves into ``DATASETS``, is picked up without duplicates.
     """
-    return tuple(dict.fromkeys([*DATASETS, *EXTRA_DATASETS]))
+    declared = FILE_DATASETS.get()
+    user = tuple(USER_DATASETS) if declared is None else declared
+    return tuple(dict.fromkeys([*DATASETS, *EXTRA_DATASETS, *user]))
 
 
 # --------------------------------------------------------------------------------------
@@ -520,14 +533,62 @@ class Task(BaseModel):
 
 
 class _FileHeader(BaseModel):
-    """Top level of the file; tasks and defaults are validated separately, with merging."""
+    """Top level of the file; tasks, defaults and datasets are validated separately.
+
+    ``base_seed`` is required unless the file ``extends`` another (whose base_seed it
+    takes); ``tasks`` may be left out by a file that only declares ``datasets``.
+    """
 
     model_config = _MODEL_CONFIG
 
     schema_version: int
-    base_seed: int = Field(ge=0)
+    extends: str | None = Field(default=None, min_length=1)
+    base_seed: int | None = Field(default=None, ge=0)
+    datasets: dict[str, Any] = Field(default_factory=dict)
     defaults: dict[str, Any] = Field(default_factory=dict)
-    tasks: dict[str, Any]
+    tasks: dict[str, Any] = Field(default_factory=dict)
+
+
+class _DatasetDecl(BaseModel):
+    """One entry under ``datasets:`` (:mod:`benchmark.userdata` documents the contract).
+
+    ``cityflow`` and ``sumo`` are a folder (string) or a mapping of files; the loader checks
+    the mapping forms with :class:`_CityflowFiles` / :class:`_SumoFiles`.
+    """
+
+    model_config = _MODEL_CONFIG
+
+    cityflow: str | dict[str, Any] | None = None
+    sumo: str | dict[str, Any] | None = None
+    description: str = ""
+    sha256: dict[str, str] | None = None
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> _DatasetDecl:
+        if (self.cityflow is None) == (self.sumo is None):
+            _fail("give exactly one of 'cityflow' (a CityFlow folder, or {roadnet, flow}) "
+                  "and 'sumo' (a SUMO folder, or {net, routes, additional, signals})")
+        return self
+
+
+class _CityflowFiles(BaseModel):
+    """``cityflow: {roadnet: FILE, flow: FILE}`` (paths relative to the task file)."""
+
+    model_config = _MODEL_CONFIG
+
+    roadnet: str = Field(min_length=1)
+    flow: str = Field(min_length=1)
+
+
+class _SumoFiles(BaseModel):
+    """``sumo: {net, routes, additional, signals}`` (paths relative to the task file)."""
+
+    model_config = _MODEL_CONFIG
+
+    net: str = Field(min_length=1)
+    routes: str | list[str]
+    additional: list[str] = Field(default_factory=list)
+    signals: str | None = None
 
 
 # --------------------------------------------------------------------------------------
@@ -543,13 +604,27 @@ class TaskRegistry:
         path: The file the tasks were read from.
         base_seed: Base of every derived seed (:mod:`benchmark.seeding`).
         schema_version: The file's schema version.
-        tasks: Task id -> task, in file order. Treat as read-only.
+        tasks: Task id -> task, in file order (a file that ``extends`` another: that one's
+            tasks first). Treat as read-only.
+        datasets: The datasets the file (and the files it extends) declares, id -> spec.
+        base: The registry this file extends, or None.
     """
 
     path: Path
     base_seed: int
     schema_version: int
     tasks: dict[str, Task]
+    datasets: dict[str, DatasetSpec] = field(default_factory=dict)
+    base: TaskRegistry | None = None
+
+    def shipped(self) -> list[Task]:
+        """The tasks of the benchmark's own ``tasks.yaml`` in this registry (all of them for
+        that file itself, those of the extended chain for a user's file, none otherwise):
+        what the checks of the shipped registry (the ci budget, the pinned task lists) read,
+        so that a user's tasks never turn them red."""
+        if self.path.resolve() == DEFAULT_TASKS_PATH.resolve():
+            return list(self.tasks.values())
+        return self.base.shipped() if self.base is not None else []
 
     def __iter__(self) -> Iterator[Task]:
         return iter(self.tasks.values())

@@ -152,7 +152,9 @@ def test_unknown_dataset_in_the_registry_suggests(tmp_path: Path) -> None:
 def test_unknown_dataset_on_the_command_line_suggests(tmp_path: Path) -> None:
     msg = only_error(*cli_in(tmp_path, "scenarios", "tinyy"))
     assert msg == ("error: unknown dataset 'tinyy'. Did you mean 'tiny'? Known datasets: "
-                   f"{', '.join(DATASETS)}.")
+                   f"{', '.join(DATASETS)}. A dataset of your own is declared under "
+                   "`datasets:` in a task file (README, \"Adding a scenario\"), or built "
+                   "directly with `python -m benchmark scenarios PATH --build`.")
 
 
 def test_unknown_task_suggests(tmp_path: Path) -> None:

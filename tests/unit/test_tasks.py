@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 from helpers import REPO
 
+from benchmark.datasets import USER_DATASETS
 from benchmark.tasks import (
     DEFAULT_TASKS_PATH,
     Task,
@@ -127,11 +128,60 @@ def registry() -> TaskRegistry:
     return load_tasks()
 
 
+# A user's task file on top of the shipped registry: a dataset of its own and a task whose
+# ci budget alone exceeds the 15-minute bound. The checks of the shipped registry read
+# ``shipped()``, so a user's tasks never turn them red (issue #22, item 5).
+USER_TASKS = """\
+schema_version: 1
+extends: builtin
+datasets:
+  mine:
+    cityflow: mine/
+tasks:
+  mine/trajectory-v1:
+    dataset: mine
+    protocol: trajectory
+    expert: idm
+    description: "A user's task with a large ci budget."
+    profiles:
+      ci: {horizon: 300, seeds: 5, sim_steps: 3000, wall_time: 3600}
+  mine/trajectory-v0:
+    control: direct
+    dataset: mine
+    protocol: trajectory
+    expert: idm
+    description: "The same under direct control."
+    profiles:
+      ci: {horizon: 300, seeds: 5, sim_steps: 3000, wall_time: 3600}
+"""
+
+
+@pytest.fixture(scope="module", params=["shipped", "user-extended"])
+def any_registry(request: pytest.FixtureRequest,
+                 tmp_path_factory: pytest.TempPathFactory) -> TaskRegistry:
+    """The shipped registry, and a user's registry that extends it."""
+    if request.param == "shipped":
+        return load_tasks()
+    folder = tmp_path_factory.mktemp("user_tasks")
+    (folder / "mine").mkdir()
+    for name in ("roadnet.json", "flow.json"):
+        (folder / "mine" / name).write_bytes((REPO / "datasets" / "tiny" / name).read_bytes())
+    (folder / "my_tasks.yaml").write_text(USER_TASKS)
+    # Loading registers the file's datasets in the process; keep them out of the other
+    # tests' "valid datasets" listings.
+    saved = dict(USER_DATASETS)
+    reg = load_tasks(folder / "my_tasks.yaml")
+    USER_DATASETS.clear()
+    USER_DATASETS.update(saved)
+    assert {"mine/trajectory-v1", "mine/trajectory-v0"} <= set(reg.ids())
+    return reg
+
+
 def test_real_file_has_the_13_paper_tasks_under_both_controls(registry: TaskRegistry) -> None:
     assert registry.path == DEFAULT_TASKS_PATH
     assert registry.schema_version == 1
     assert registry.base_seed == 20210819
-    paper = {t.id for t in registry if t.paper is not None}
+    paper = {t.id for t in registry.shipped() if t.paper is not None}
     assert paper == set(PAPER_TASKS) | set(PAPER_TASKS_V1)
     for task_id in PAPER_TASKS:
         assert registry.get(task_id).control == "direct"
@@ -162,15 +212,18 @@ def test_real_file_has_the_13_paper_tasks_under_both_controls(registry: TaskRegi
             assert (task.transfer_dynamics.accel, task.transfer_dynamics.decel) == (5.0, 5.0)
 
 
-def test_real_file_sanity_tasks(registry: TaskRegistry) -> None:
+def test_real_file_sanity_tasks(any_registry: TaskRegistry) -> None:
+    registry = any_registry
     for task_id, (expert, protocol) in {**SANITY_TASKS, **SANITY_TASKS_V1}.items():
         task = registry.get(task_id)
         assert task.expert == expert
         assert task.protocol == protocol
         assert task.paper is None
         assert task.control == ("ceiling" if task_id.endswith("-v1") else "direct")
-    assert set(registry.ids()) == (set(PAPER_TASKS) | set(SANITY_TASKS) | set(PAPER_TASKS_V1)
-                                   | set(SANITY_TASKS_V1))
+    # Exactly these tasks are shipped; a user's own tasks are not (and do not count here).
+    assert {t.id for t in registry.shipped()} == (
+        set(PAPER_TASKS) | set(SANITY_TASKS) | set(PAPER_TASKS_V1) | set(SANITY_TASKS_V1))
+    assert registry.shipped() == list(load_tasks())
 
 
 def test_real_file_profiles(registry: TaskRegistry) -> None:
@@ -188,11 +241,12 @@ def test_real_file_profiles(registry: TaskRegistry) -> None:
 
 
 @pytest.mark.parametrize("control", ["ceiling", "direct"])
-def test_ci_profile_fits_15_minutes_on_2_cores(registry: TaskRegistry, control: str) -> None:
+def test_ci_profile_fits_15_minutes_on_2_cores(any_registry: TaskRegistry, control: str) -> None:
     # Worst case of one method over every task of one control track: every run hits its
     # wall_time cap. Each track (the paper's ceiling tasks, the direct-control tasks) is a
-    # complete benchmark of its own and keeps the 15-minute bound.
-    tasks = [t for t in registry if t.control == control]
+    # complete benchmark of its own and keeps the 15-minute bound. The bound is the shipped
+    # registry's: a user's tasks (any_registry's second case) bring their own budget.
+    tasks = [t for t in any_registry.shipped() if t.control == control]
     assert tasks
     worst = sum(t.profile("ci").seeds * t.profile("ci").wall_time for t in tasks)
     assert worst <= 15 * 60 * 2
