@@ -676,6 +676,7 @@ def main(argv: list[str] | None = None) -> int:
         os.environ["LEARNSIM_NGSIM_CSV"] = str(Path(args.ngsim_csv).resolve())
     from benchmark.convert import ConversionError
     from benchmark.datasets import DatasetError
+    from benchmark.native import NativeScenarioError
     from benchmark.ngsim import NgsimDataMissing
     from benchmark.plugins import PluginError
     from benchmark.results import ReportError
@@ -686,6 +687,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except (TaskConfigError, PluginError, DatasetError, SumoUnavailableError,
-            BackendError, NgsimDataMissing, ReportError, ConversionError) as exc:
+            BackendError, NgsimDataMissing, ReportError, ConversionError,
+            NativeScenarioError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

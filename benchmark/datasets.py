@@ -344,7 +344,7 @@ def _verify_user(spec: DatasetSpec) -> dict[str, str]:
                     f"the old file).")
         if recorded != got:
             data["datasets"][spec.id] = {
-                "format": spec.format, "source": str(spec.path), "sha256": got,
+                "format": spec.format, "sha256": got,
                 "recorded": (entry or {}).get("recorded")
                 or time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
             f.seek(0)

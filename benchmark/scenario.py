@@ -57,6 +57,12 @@ class Scenario:
         """The SUMO routes (vehicle types, routes, vehicles)."""
         return self.folder / "routes.rou.xml"
 
+    @property
+    def additional_files(self) -> list[Path]:
+        """Additional files every simulation of the scenario loads, in order (a native SUMO
+        scenario's detectors, signal programs ...; none for a CityFlow conversion)."""
+        return [self.folder / name for name in self.summary.get("additional_files", ())]
+
     def file_hashes(self) -> dict[str, str]:
         """sha256 of the net and route files, for manifests."""
         return {p.name: _sha(p.read_bytes()) for p in (self.net_file, self.route_file)}
@@ -141,8 +147,12 @@ class SumoOptions:
 
 def sumo_command(scenario: Scenario, opts: SumoOptions, *, route_files: list[Path] | None = None,
                  additional: list[Path] | None = None) -> list[str]:
-    """Build the complete SUMO command line for a scenario (first item: the binary name)."""
+    """Build the complete SUMO command line for a scenario (first item: the binary name).
+
+    The scenario's own additional files (:attr:`Scenario.additional_files`) come first,
+    then ``additional``."""
     routes = route_files or [scenario.route_file]
+    additional = [*scenario.additional_files, *(additional or [])]
     cmd = [
         "sumo",
         "--net-file", str(scenario.net_file),

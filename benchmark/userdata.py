@@ -30,6 +30,7 @@ datasets are pinned in :mod:`benchmark.datasets`).
 from __future__ import annotations
 
 import json
+import os
 import re
 from collections.abc import Sequence
 from pathlib import Path
@@ -58,11 +59,9 @@ class DeclarationError(ValueError):
 
 
 def _rel(path: Path, root: Path) -> str:
-    """``path`` as written relative to ``root`` (absolute if outside it)."""
-    try:
-        return path.resolve().relative_to(root.resolve()).as_posix()
-    except ValueError:
-        return str(path.resolve())
+    """``path`` relative to ``root`` (with ``..`` if outside it), so that a lock file and a
+    task file move together with the data."""
+    return Path(os.path.relpath(path.resolve(), root.resolve())).as_posix()
 
 
 def _existing(root: Path, name: str, what: str, *where: str) -> Path:
@@ -161,7 +160,7 @@ def spec_from_declaration(dataset_id: str, decl: dict[str, Any], base: Path, *,
             roadnet = _existing(root, cf["roadnet"], "roadnet", "cityflow", "roadnet")
             flow = _existing(root, cf["flow"], "flow", "cityflow", "flow")
         spec = DatasetSpec(dataset_id, "", "", _rel(roadnet, root), _rel(flow, root),
-                           source=f"CityFlow files {roadnet.parent}", format="cityflow",
+                           source=f"CityFlow files {roadnet.resolve().parent}", format="cityflow",
                            root=str(root), **common)
     else:
         sm = decl["sumo"]
@@ -179,7 +178,7 @@ def spec_from_declaration(dataset_id: str, decl: dict[str, Any], base: Path, *,
             signals = (_existing(root, sm["signals"], "signal program", "sumo", "signals")
                        if sm.get("signals") else None)
         spec = DatasetSpec(dataset_id, "", "", _rel(net, root), _rel(routes[0], root),
-                           source=f"SUMO files {net.parent}", format="sumo", root=str(root),
+                           source=f"SUMO files {net.resolve().parent}", format="sumo", root=str(root),
                            routes=tuple(_rel(r, root) for r in routes[1:]),
                            additional=tuple(_rel(a, root) for a in adds),
                            signals=_rel(signals, root) if signals else "", **common)

@@ -18,12 +18,14 @@ from benchmark import scenario as _scenario
 from benchmark.datasets import DatasetSpec, get_dataset
 from benchmark.env.core import TrafficSim
 from benchmark.env.toy import ToySim, build_toy, validate_toy
+from benchmark.native import build_native
 from benchmark.scenario import Scenario, ValidationReport, build_from_files, validate_sumo
 
 
 def build(dataset: str | DatasetSpec, *, force: bool = False) -> Scenario:
     """Verify a dataset's checksums and return its (cached) build: SUMO's for a CityFlow
-    dataset (converted once), the toy's for a toy dataset (no SUMO needed).
+    dataset (converted once) or a native SUMO one (:mod:`benchmark.native`), the toy's for
+    a toy dataset (no SUMO needed).
 
     Args:
         dataset: A registered id (shipped, or declared by a loaded task file), or a spec
@@ -32,6 +34,8 @@ def build(dataset: str | DatasetSpec, *, force: bool = False) -> Scenario:
     """
     spec: DatasetSpec = get_dataset(dataset) if isinstance(dataset, str) else dataset
     spec.verify()
+    if spec.format == "sumo":
+        return build_native(spec, cache=_scenario.CACHE_ROOT / "scenarios", force=force)
     if spec.simulator == "toy":
         # The cache root is read at call time: LEARNSIM_CACHE and tests may move it.
         return build_toy(spec.id, spec.roadnet_path, spec.flow_path,

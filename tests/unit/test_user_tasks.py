@@ -247,3 +247,12 @@ def test_a_user_dataset_s_content_keys_its_runs(folder: Path) -> None:
     flow = folder / "data" / "flow.json"
     flow.write_text(flow.read_text().replace("[", "[ ", 1))
     assert config_hash(task, "smoke", "Expert", "0" * 64, {}, 0, {"eval": 1}) != before
+
+
+def test_the_shipped_example_task_file_is_valid() -> None:
+    """examples/my_tasks.yaml (README, "Adding a scenario") loads: one dataset of each kind."""
+    reg = load_tasks(REPO / "examples" / "my_tasks.yaml")
+    assert {k: v.format for k, v in reg.datasets.items()} == {"tiny-copy": "cityflow",
+                                                              "grid2x2": "sumo"}
+    assert reg.ids()[-2:] == ["tiny-copy/trajectory-v1", "grid2x2/trajectory-v1"]
+    assert reg.shipped() == list(load_tasks())
