@@ -7,6 +7,8 @@
 #   id          `<dataset>/<name>-v<N>` (the mapping key); the prefix equals `dataset`.
 #               Never change what a published id means: add `-v1` instead.
 #   dataset     benchmark/datasets.py (hz1 hz2 hz3 gd la) or a built-in scenario (tiny).
+#               Your own datasets go in a task file of your own that says `extends: builtin`
+#               and declares them under `datasets:` (README, "Adding a scenario").
 #   control     ceiling  the paper's semantics (CityFlow's getNextSpeed): an action is a desired
 #                        speed that SUMO's safety layer caps (no-collision speed, red lights,
 #                        right of way, the dynamics); see benchmark/env/core.py. The -v1 tasks.
