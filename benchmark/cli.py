@@ -119,9 +119,19 @@ def _scenario_specs(args: argparse.Namespace) -> list[Any]:
     return specs
 
 
+def _horizons(registry: Any, dataset: str) -> dict[str, float] | None:
+    """Per profile, the longest horizon of the registry's tasks on ``dataset`` (None: no
+    task uses it, validation then reports the shipped profiles' default horizons)."""
+    tasks = [t for t in registry if t.dataset == dataset]
+    if not tasks:
+        return None
+    return {name: max(float(t.profile(name).horizon) for t in tasks) for name in tasks[0].profiles}
+
+
 def cmd_scenarios(args: argparse.Namespace) -> int:
     rows = []
     ok = True
+    registry = _registry(args) if args.validate else None
     for ds in _scenario_specs(args):
         row: dict[str, Any] = {"id": ds.id, "paper": ds.paper_name or "-",
                                "description": ds.description or ds.source}
@@ -134,7 +144,7 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
             row.update({k: sc.summary[k] for k in ("vehicles", "lanes", "signals", "roads")})
             row["folder"] = str(sc.folder)
             if args.validate:
-                rep = validate(sc)
+                rep = validate(sc, horizons=_horizons(registry, ds.id))
                 row["validation"] = rep.to_dict()
                 ok &= rep.ok
         rows.append(row)
@@ -153,9 +163,34 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
             print(f"      SUMO's own model: {v['arrived']}/{v['vehicles']} arrived by t={v['sim_end']:g} s, "
                   f"teleports={v['teleports']} collisions={v['collisions']} "
                   f"mean travel time={v['mean_travel_time']:.1f} s ({v['wall_time']:.1f} s wall) -> {status}")
+            if v["horizons"]:  # SUMO scenarios (the toy's check has no load figures)
+                _print_load(v)
     if not (args.build or args.validate):
         print("\n(add --build to convert them to SUMO, --validate to also drive them with SUMO's model)")
     return 0 if ok else 1
+
+
+def _print_load(v: dict[str, Any]) -> None:
+    """The load part of a validation: drain time, unfinished vehicles per profile horizon,
+    teleports by cause, junction collisions, the oversaturation flag."""
+    drain = ("did not empty" if v["drain_time"] is None
+             else f"empty {v['drain_time']:g} s after it")
+    print(f"      load: the flow's last departure at t={v['last_departure']:g} s, the network "
+          f"{drain}; at that time {v['pending_at_flow_end']} vehicles waited to enter and "
+          f"{v['running_at_flow_end']} drove; largest insertion delay "
+          f"{v['max_depart_delay']:g} s")
+    if v["unfinished_at"]:
+        parts = ", ".join(f"{name} {v['horizons'][name]:g} s: {n}"
+                          for name, n in v["unfinished_at"].items())
+        print(f"      unfinished vehicles at each profile's horizon (due before it, not "
+              f"arrived by it): {parts}")
+    if v["teleports_by_cause"]:
+        parts = ", ".join(f"{c} {n}" for c, n in sorted(v["teleports_by_cause"].items()))
+        print(f"      teleports by cause: {parts}")
+    print(f"      junction collisions: {v['junction_collisions']}")
+    for w in v["warnings"]:
+        head, _, rest = w.partition(": ")
+        print(f"      {head.upper()}: {rest}")
 
 
 def cmd_demos(args: argparse.Namespace) -> int:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 import tempfile
 import time
@@ -178,9 +179,42 @@ def sumo_command(scenario: Scenario, opts: SumoOptions, *, route_files: list[Pat
 # ---------------------------------------------------------------------------------------------
 
 
+#: A scenario is flagged oversaturated when a vehicle had to wait longer than this to enter
+#: the network (s): its entry queue outgrew the road, i.e. demand arrived faster than the
+#: junctions serve it. Measured (SUMO 1.28, seed 0), largest insertion delay: tiny 1 s, hz3
+#: 6 s, gd 1 s; hz1 1,818 s, hz2 715 s, la 5,193 s (LA_NOTES: LA's own fixed plan is
+#: oversaturated).
+OVERSATURATED_DELAY: float = 120.0
+
+#: A network that needs longer than this to empty after the flow's last departure (s) is
+#: reported as slow to drain (a warning): tiny 66 s, hz3 307 s; gd 1,070 s, hz2 1,234 s,
+#: hz1 2,282 s, la 5,417 s.
+SLOW_DRAIN: float = 900.0
+
+#: The horizons validation reports unfinished vehicles at when no task says otherwise: the
+#: shipped profiles' defaults (tasks.yaml).
+DEFAULT_HORIZONS: dict[str, float] = {"smoke": 60.0, "ci": 300.0, "paper": 3600.0}
+
+_TELEPORT_RE = re.compile(r"Teleporting vehicle '([^']*)'; (?:waited too long \(([^)]*)\)|([^,]*))")
+
+
 @dataclass
 class ValidationReport:
-    """What an uncontrolled run of a scenario showed."""
+    """What an uncontrolled run of a scenario showed.
+
+    Besides the counts that check the conversion (``problems``: every vehicle inserted and
+    arrived, no teleport, no collision, lanes and links as in the source), it says how
+    loaded the scenario is: ``drain_time`` (seconds from the flow's last scheduled departure
+    until the network is empty; None if it never emptied), ``unfinished_at`` (per profile:
+    vehicles due to depart before its horizon that had not arrived by it, exactly the
+    ``unfinished_vehicles`` metric an expert run would score), the insertion backlog at the
+    flow's end and the largest insertion delay, teleports by SUMO's cause, and collisions
+    inside junctions. ``oversaturated`` flags a scenario in which a vehicle waited more than
+    :data:`OVERSATURATED_DELAY` s to enter, or that never emptied; ``warnings`` says so, and
+    names a network slower than :data:`SLOW_DRAIN` s to empty after its flow. Neither is a
+    conversion problem (``ok`` ignores them), but a horizon that ends before the drain
+    leaves vehicles unfinished for every method, the expert included.
+    """
 
     dataset: str
     vehicles: int
@@ -196,6 +230,17 @@ class ValidationReport:
     links_cityflow: int
     links_sumo: int
     problems: list[str] = field(default_factory=list)
+    last_departure: float = float("nan")
+    drain_time: float | None = None
+    horizons: dict[str, float] = field(default_factory=dict)
+    unfinished_at: dict[str, int] = field(default_factory=dict)
+    pending_at_flow_end: int = 0
+    running_at_flow_end: int = 0
+    max_depart_delay: float = 0.0
+    teleports_by_cause: dict[str, int] = field(default_factory=dict)
+    junction_collisions: int = 0
+    oversaturated: bool = False
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -207,22 +252,46 @@ class ValidationReport:
         return {**asdict(self), "ok": self.ok}
 
 
-def validate_sumo(scenario: Scenario, *, seed: int = 0,
-                  max_time: float | None = None) -> ValidationReport:
+def _schedule(route_file: Path) -> dict[str, float]:
+    """Vehicle id -> scheduled departure of a route file."""
+    import xml.etree.ElementTree as ET
+
+    return {str(el.get("id")): float(el.get("depart", "0"))
+            for _, el in ET.iterparse(route_file) if el.tag == "vehicle"}
+
+
+def validate_sumo(scenario: Scenario, *, seed: int = 0, max_time: float | None = None,
+                  horizons: dict[str, float] | None = None) -> ValidationReport:
     """Run a scenario with SUMO's own driving until every vehicle arrived, and check it.
 
     Checks: every vehicle is inserted and arrives, no teleports, no collisions (junctions
-    included), and lane and edge-pair link counts match the CityFlow source
-    (:func:`benchmark.env.make.validate` picks this or the toy's check by the scenario's
-    simulator).
+    included), and lane and edge-pair link counts match the CityFlow source (for a native
+    SUMO scenario: its own net) (:func:`benchmark.env.make.validate` picks this or the
+    toy's check by the scenario's simulator). Measures how loaded it is (see
+    :class:`ValidationReport`): drain time, unfinished vehicles at each of ``horizons``
+    (profile -> seconds; default :data:`DEFAULT_HORIZONS`), insertion backlog, teleports by
+    cause, junction collisions.
     """
     ls = _sumo.libsumo()
     n_veh = int(scenario.summary["vehicles"])
     cap = max_time or 20000.0
+    schedule = _schedule(scenario.route_file)
+    last_dep = max(schedule.values(), default=0.0)
+    horizons = dict(DEFAULT_HORIZONS if horizons is None else horizons)
+    due = {name: sum(1 for d in schedule.values() if d < h) for name, h in horizons.items()}
+    unfinished: dict[str, int] = {}
     t0 = time.perf_counter()
-    ls.start(sumo_command(scenario, SumoOptions(seed=seed)))
+    log = Path(tempfile.mkstemp(prefix="learnsim-validate-", suffix=".log")[1])
+    # SUMO names each teleport's cause only in its warnings: here they go to a log.
+    cmd = sumo_command(scenario, SumoOptions(seed=seed))
+    k = cmd.index("--no-warnings")
+    cmd[k + 1] = "false"
+    cmd += ["--error-log", str(log)]
+    ls.start(cmd)
     try:
-        departed = arrived = teleports = collisions = 0
+        departed = arrived = teleports = collisions = junction_collisions = 0
+        pending_end = running_end = -1
+        max_delay = 0.0
         depart_t: dict[str, float] = {}
         tt: list[float] = []
         while ls.simulation.getMinExpectedNumber() > 0 and ls.simulation.getTime() < cap:
@@ -230,12 +299,21 @@ def validate_sumo(scenario: Scenario, *, seed: int = 0,
             now = ls.simulation.getTime()
             for v in ls.simulation.getDepartedIDList():
                 depart_t[v] = now
+                max_delay = max(max_delay, now - schedule.get(v, now))
             for v in ls.simulation.getArrivedIDList():
                 tt.append(now - depart_t.pop(v, now))
             departed += ls.simulation.getDepartedNumber()
             arrived += ls.simulation.getArrivedNumber()
             teleports += ls.simulation.getStartingTeleportNumber()
-            collisions += len(ls.simulation.getCollisions())
+            for c in ls.simulation.getCollisions():
+                collisions += 1
+                junction_collisions += str(getattr(c, "lane", "")).startswith(":")
+            for name, h in horizons.items():
+                if name not in unfinished and now >= h - 1e-9:
+                    unfinished[name] = max(due[name] - arrived, 0)
+            if pending_end < 0 and now >= last_dep - 1e-9:
+                pending_end = len(ls.simulation.getPendingVehicles())
+                running_end = ls.vehicle.getIDCount()
         sim_end = ls.simulation.getTime()
         lanes_sumo = sum(1 for ln in ls.lane.getIDList() if not ln.startswith(":"))
         pairs = set()
@@ -246,6 +324,14 @@ def validate_sumo(scenario: Scenario, *, seed: int = 0,
                 pairs.add((ln.rsplit("_", 1)[0], link[0].rsplit("_", 1)[0]))
     finally:
         ls.close()
+    causes: dict[str, int] = {}
+    for m in _TELEPORT_RE.finditer(log.read_text(errors="replace")):
+        cause = (m.group(2) or m.group(3) or "unknown").strip()
+        causes[cause] = causes.get(cause, 0) + 1
+    log.unlink(missing_ok=True)
+    for name in horizons:  # a horizon after the network emptied: nothing left over
+        unfinished.setdefault(name, max(due[name] - arrived, 0))
+    drained = arrived == n_veh and sim_end < cap - 1e-9
     rep = ValidationReport(
         dataset=scenario.id, vehicles=n_veh, departed=departed, arrived=arrived,
         teleports=teleports, collisions=collisions, sim_end=sim_end,
@@ -253,19 +339,41 @@ def validate_sumo(scenario: Scenario, *, seed: int = 0,
         wall_time=time.perf_counter() - t0,
         lanes_cityflow=int(scenario.summary["lanes"]), lanes_sumo=lanes_sumo,
         links_cityflow=int(scenario.summary["edge_connections"]), links_sumo=len(pairs),
+        last_departure=last_dep, drain_time=(sim_end - last_dep) if drained else None,
+        horizons=horizons, unfinished_at=unfinished,
+        pending_at_flow_end=max(pending_end, 0), running_at_flow_end=max(running_end, 0),
+        max_depart_delay=max_delay, teleports_by_cause=causes,
+        junction_collisions=junction_collisions,
     )
+    source = "the source net" if scenario.summary.get("format") == "sumo" else "CityFlow's"
     if departed != n_veh:
         rep.problems.append(f"{n_veh - departed} of {n_veh} vehicles were never inserted")
     if arrived != n_veh:
         rep.problems.append(f"{n_veh - arrived} of {n_veh} vehicles did not arrive by t={sim_end}")
     if teleports:
-        rep.problems.append(f"{teleports} teleports")
+        by = ", ".join(f"{n} {c}" for c, n in sorted(causes.items()))
+        rep.problems.append(f"{teleports} teleports ({by or 'cause not logged'})")
     if collisions:
-        rep.problems.append(f"{collisions} collisions")
+        rep.problems.append(f"{collisions} collisions ({junction_collisions} in junctions)")
     if lanes_sumo != rep.lanes_cityflow:
-        rep.problems.append(f"lane count {lanes_sumo} != CityFlow's {rep.lanes_cityflow}")
+        rep.problems.append(f"lane count {lanes_sumo} != {source} {rep.lanes_cityflow}")
     if rep.links_sumo != rep.links_cityflow:
+        what = ("edge-pair links" if source == "the source net"
+                else "non-u-turn roadLinks")
         rep.problems.append(
-            f"edge-pair links {rep.links_sumo} != CityFlow's non-u-turn roadLinks {rep.links_cityflow}"
+            f"edge-pair links {rep.links_sumo} != {source} {what} {rep.links_cityflow}"
         )
+    if rep.drain_time is None or rep.max_depart_delay > OVERSATURATED_DELAY:
+        rep.oversaturated = True
+        why = (f"the network did not empty by t={sim_end:g} s" if rep.drain_time is None
+               else f"a vehicle waited {rep.max_depart_delay:g} s to enter the network "
+                    f"(more than {OVERSATURATED_DELAY:g} s)")
+        rep.warnings.append(
+            f"oversaturated: {why}; at the flow's last departure (t={last_dep:g} s) "
+            f"{rep.pending_at_flow_end} vehicles were still waiting to enter and "
+            f"{rep.running_at_flow_end} were driving")
+    if rep.drain_time is not None and rep.drain_time > SLOW_DRAIN:
+        rep.warnings.append(f"slow to drain: the network needs {rep.drain_time:g} s after the "
+                            f"flow's last departure to empty (more than {SLOW_DRAIN:g} s)")
     return rep
+

@@ -43,13 +43,14 @@ def build(dataset: str | DatasetSpec, *, force: bool = False) -> Scenario:
     return build_from_files(spec.id, spec.roadnet_path, spec.flow_path, force=force)
 
 
-def validate(scenario: Scenario, *, seed: int = 0,
-             max_time: float | None = None) -> ValidationReport:
+def validate(scenario: Scenario, *, seed: int = 0, max_time: float | None = None,
+             horizons: dict[str, float] | None = None) -> ValidationReport:
     """Drive a scenario with its own model until every vehicle arrived, and check it (SUMO:
-    :func:`benchmark.scenario.validate_sumo`; toy: :func:`benchmark.env.toy.validate_toy`)."""
+    :func:`benchmark.scenario.validate_sumo`, which also measures drain time and unfinished
+    vehicles at ``horizons``; toy: :func:`benchmark.env.toy.validate_toy`)."""
     if scenario.simulator == "toy":
         return validate_toy(scenario, seed=seed, max_time=max_time)
-    return validate_sumo(scenario, seed=seed, max_time=max_time)
+    return validate_sumo(scenario, seed=seed, max_time=max_time, horizons=horizons)
 
 
 def sim_class(scenario: Any) -> type:
