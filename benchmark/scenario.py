@@ -182,8 +182,8 @@ def sumo_command(scenario: Scenario, opts: SumoOptions, *, route_files: list[Pat
 #: A scenario is flagged oversaturated when a vehicle had to wait longer than this to enter
 #: the network (s): its entry queue outgrew the road, i.e. demand arrived faster than the
 #: junctions serve it. Measured (SUMO 1.28, seed 0), largest insertion delay: tiny 1 s, hz3
-#: 6 s, gd 1 s; hz1 1,818 s, hz2 715 s, la 5,193 s (LA_NOTES: LA's own fixed plan is
-#: oversaturated).
+#: 6 s, gd 1 s; hz1 1,818 s, hz2 715 s, la 5,193 s (a prototype conversion of LA measured
+#: the same: its own fixed plan is oversaturated).
 OVERSATURATED_DELAY: float = 120.0
 
 #: A network that needs longer than this to empty after the flow's last departure (s) is
