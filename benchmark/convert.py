@@ -4,7 +4,8 @@ The route is the one measured to work on all five paper datasets (see ``NOTES.md
 
 1. Plain XML nodes/edges/connections through ``netconvert``. CityFlow lane 0 is the leftmost
    lane and SUMO lane 0 the rightmost, so SUMO lane ``j`` is CityFlow lane ``n - 1 - j``.
-   Connections are written per *edge pair* (one per CityFlow roadLink, u-turns dropped) and
+   Connections are written per *edge pair* (one per CityFlow roadLink; a u-turn roadLink
+   only if some vehicle's route makes that u-turn, as a turnaround connection) and
    netconvert picks the lanes: copying CityFlow's all-to-all laneLinks makes crossing
    connections of one edge foes and jams the net.
 2. Signal programs: one SUMO phase per CityFlow phase, 'G' for links whose roadLink is
@@ -33,14 +34,17 @@ from typing import Any
 
 from benchmark import sumo as _sumo
 
-#: Bump when the converter's output changes; part of the scenario cache key.
-CONVERTER_VERSION = "1"
+#: Bump when the converter's output changes; part of the scenario cache key. "2": u-turns a
+#: route makes are kept (before, they were dropped and such a route detoured or failed); the
+#: output for a flow without u-turns (every shipped dataset) is byte for byte version 1's.
+CONVERTER_VERSION = "2"
 
 #: Seconds of yellow taken from the end of a phase for links that lose green next.
 YELLOW_TIME = 3.0
 
 NETCONVERT_OPTIONS = [
-    # CityFlow nets have no u-turn movement we keep; without the flag netconvert adds some.
+    # Only the u-turns a route makes are kept, as explicit connections (which the flag leaves
+    # alone); without the flag netconvert adds a turnaround at every node.
     "--no-turnarounds", "true",
     # Keep CityFlow coordinates (no shift by the net offset), so positions compare 1:1.
     "--offset.disable-normalization", "true",
@@ -269,8 +273,31 @@ def _write(path: Path, root: ET.Element) -> None:
     path.write_text(ET.tostring(root, encoding="unicode") + "\n")
 
 
-def write_plain_xml(sc: CfScenario, out: Path) -> dict[str, Path]:
-    """Write nodes, edges and connections as SUMO plain XML into ``out``."""
+def used_uturns(sc: CfScenario) -> set[tuple[str, str]]:
+    """The u-turn roadLinks some vehicle's route makes: consecutive roads of a route that are
+    each other's reverse, joined by a roadLink of the (non-virtual) intersection between."""
+    links = {(rl.start_road, rl.end_road): i for i in sc.intersections.values() if not i.virtual
+             for rl in i.road_links}
+    out: set[tuple[str, str]] = set()
+    for route in {v.route for v in sc.vehicles}:
+        for a, b in itertools.pairwise(route):
+            ra, rb = sc.roads[a], sc.roads[b]
+            if ra.start == rb.end and ra.end == rb.start and (a, b) in links:
+                out.add((a, b))
+    return out
+
+
+def write_plain_xml(sc: CfScenario, out: Path,
+                    keep_uturns: set[tuple[str, str]] | None = None) -> dict[str, Path]:
+    """Write nodes, edges and connections as SUMO plain XML into ``out``.
+
+    Args:
+        sc: The parsed scenario.
+        out: Output folder.
+        keep_uturns: U-turn roadLinks (from road, to road) to write as connections (the ones
+            routes make, :func:`used_uturns`); every other u-turn is dropped.
+    """
+    keep = keep_uturns or set()
     nodes = ET.Element("nodes")
     for i in sc.intersections.values():
         attrs = {"id": i.id, "x": _f(i.x), "y": _f(i.y)}
@@ -299,7 +326,7 @@ def write_plain_xml(sc: CfScenario, out: Path) -> dict[str, Path]:
             continue  # CityFlow ignores roadLinks of virtual nodes; so do we
         for rl in i.road_links:
             pair = (rl.start_road, rl.end_road)
-            if _is_uturn(rl, sc.roads) or pair in seen:
+            if (_is_uturn(rl, sc.roads) and pair not in keep) or pair in seen:
                 continue
             seen.add(pair)
             ET.SubElement(cons, "connection", {"from": rl.start_road, "to": rl.end_road})
@@ -441,8 +468,32 @@ def write_tls(
 # ---------------------------------------------------------------------------------------------
 
 
-def _expand_route(route: tuple[str, ...], net: Any, where: str) -> tuple[list[str], bool]:
-    """Join non-adjacent consecutive roads with a shortest path in the SUMO net."""
+def _no_path_reason(sc: CfScenario, a: str, b: str) -> str:
+    """Why the SUMO net has no path from road ``a`` to road ``b`` (for the error message)."""
+    ra, rb = sc.roads[a], sc.roads[b]
+    node = sc.intersections.get(ra.end)
+    links = {(rl.start_road, rl.end_road) for rl in node.road_links} if node else set()
+    if ra.end == rb.start:
+        if node is not None and node.virtual:
+            return (f"they meet at {ra.end}, a virtual intersection (the net's edge, where "
+                    "vehicles enter and leave): CityFlow lets no vehicle pass one")
+        kind = "the u-turn" if ra.start == rb.end else "the movement"
+        if (a, b) not in links:
+            return (f"they meet at intersection {ra.end}, which has no roadLink for "
+                    f"{kind} {a} -> {b}, and no other way leads from {a} to {b}")
+        return (f"intersection {ra.end} has a roadLink for {kind}, but SUMO built no "
+                "connection for it (check its lanes and laneLinks)")
+    return (f"{a} ends at {ra.end} and {b} starts at {rb.start}, and no chain of roadLinks "
+            f"leads from one to the other")
+
+
+def _expand_route(route: tuple[str, ...], net: Any, where: str,
+                  sc: CfScenario | None = None) -> tuple[list[str], bool]:
+    """Join non-adjacent consecutive roads with a shortest path in the SUMO net.
+
+    Raises:
+        ConversionError: naming ``where`` (the vehicle), the movement and why no path exists.
+    """
     full = [route[0]]
     repaired = False
     for a, b in itertools.pairwise(route):
@@ -452,7 +503,9 @@ def _expand_route(route: tuple[str, ...], net: Any, where: str) -> tuple[list[st
             continue
         path, _cost = net.getShortestPath(ea, eb)
         if not path:
-            raise ConversionError(f"{where}: no path in the SUMO net from road {a!r} to {b!r}")
+            why = f": {_no_path_reason(sc, a, b)}" if sc is not None else ""
+            raise ConversionError(f"{where}: no path in the SUMO net from road {a!r} to "
+                                  f"{b!r} (route {' '.join(route)}){why}")
         full.extend(e.getID() for e in path[1:])
         repaired = True
     return full, repaired
@@ -476,7 +529,7 @@ def write_routes(sc: CfScenario, net_xml: Path, out: Path) -> dict[str, int]:
     vehicles = []
     for v in sc.vehicles:
         if v.route not in routes:
-            edges, rep = _expand_route(v.route, net, f"vehicle {v.id}")
+            edges, rep = _expand_route(v.route, net, f"vehicle {v.id}", sc)
             repaired += rep
             rid = f"r{len(routes)}"
             routes[v.route] = rid
@@ -508,7 +561,8 @@ def convert(roadnet: Path, flow: Path, out: Path) -> dict[str, Any]:
     """
     out.mkdir(parents=True, exist_ok=True)
     sc = load_cityflow(roadnet, flow)
-    plain = write_plain_xml(sc, out)
+    uturns = used_uturns(sc)
+    plain = write_plain_xml(sc, out, uturns)
     net_a = out / "passA.net.xml"
     _netconvert(["-n", plain["nod"].name, "-e", plain["edg"].name, "-x", plain["con"].name,
                  "-o", net_a.name], out)
@@ -531,12 +585,14 @@ def convert(roadnet: Path, flow: Path, out: Path) -> dict[str, Any]:
         "roads": len(sc.roads),
         "lanes": sc.n_lanes,
         "road_links": sum(len(i.road_links) for i in sc.intersections.values() if not i.virtual),
-        "edge_connections": _count_edge_pairs(sc),
+        "edge_connections": _count_edge_pairs(sc, uturns),
         **counts,
+        **({"uturns_kept": len(uturns)} if uturns else {}),
     }
 
 
-def _count_edge_pairs(sc: CfScenario) -> int:
+def _count_edge_pairs(sc: CfScenario, kept: set[tuple[str, str]] | None = None) -> int:
     pairs = {(rl.start_road, rl.end_road) for i in sc.intersections.values() if not i.virtual
-             for rl in i.road_links if not _is_uturn(rl, sc.roads)}
+             for rl in i.road_links
+             if not _is_uturn(rl, sc.roads) or (rl.start_road, rl.end_road) in (kept or set())}
     return len(pairs)

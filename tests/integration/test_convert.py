@@ -112,3 +112,53 @@ def test_paper_datasets_convert_and_flow(dataset: str) -> None:
         DATASETS[dataset].roadnet_path, DATASETS[dataset].flow_path).vehicles)
     assert rep.lanes_sumo == rep.lanes_cityflow
     assert rep.links_sumo == rep.links_cityflow
+
+
+def _uturn_scenario(folder: Path, *, with_link: bool = True) -> tuple[Path, Path]:
+    """The tiny intersection plus a u-turn roadLink west -> west (road_0_1_0 back onto
+    road_1_1_2), green with the east-west phase, and 8 of 40 vehicles that make it."""
+    net = synthetic.grid(1)
+    (inter,) = [i for i in net["intersections"] if i["id"] == "intersection_1_1"]
+    if with_link:
+        inter["roadLinks"].append({
+            "type": "turn_left", "startRoad": "road_0_1_0", "endRoad": "road_1_1_2",
+            "direction": 0,
+            "laneLinks": [{"startLaneIndex": 0, "endLaneIndex": 0, "points": []}]})
+        k = len(inter["roadLinks"]) - 1
+        inter["trafficLight"]["roadLinkIndices"].append(k)
+        inter["trafficLight"]["lightphases"][1]["availableRoadLinks"].append(k)
+    flow = synthetic.flow(1, n=32)
+    flow += [{"vehicle": dict(synthetic._VEHICLE), "route": ["road_0_1_0", "road_1_1_2"],
+              "interval": 1.0, "startTime": 7 + 25 * k, "endTime": 7 + 25 * k}
+             for k in range(8)]
+    return _write(folder, net, flow)
+
+
+def test_a_uturn_the_flow_makes_is_kept_and_its_vehicles_arrive(tmp_path: Path) -> None:
+    rn, fl = _uturn_scenario(tmp_path / "in")
+    summary = convert(rn, fl, tmp_path / "out")
+    assert summary["uturns_kept"] == 1 and summary["vehicles"] == 40
+    cons = ET.parse(tmp_path / "out" / "net.con.xml").getroot()
+    assert any(c.get("from") == "road_0_1_0" and c.get("to") == "road_1_1_2" for c in cons)
+    net = ET.parse(tmp_path / "out" / "net.net.xml").getroot()
+    uturn = [c for c in net.findall("connection")
+             if (c.get("from"), c.get("to")) == ("road_0_1_0", "road_1_1_2")]
+    assert uturn and uturn[0].get("dir") == "t" and uturn[0].get("tl") == "intersection_1_1"
+    routes = ET.parse(tmp_path / "out" / "routes.rou.xml").getroot()
+    assert any(r.get("edges") == "road_0_1_0 road_1_1_2" for r in routes.findall("route"))
+    sc = build_from_files("uturn", rn, fl, cache=tmp_path / "cache")
+    rep = validate(sc)
+    assert rep.ok, rep.problems
+    assert rep.arrived == rep.vehicles == 40
+    assert rep.links_sumo == rep.links_cityflow  # the kept u-turn is counted on both sides
+
+
+def test_a_uturn_without_a_roadlink_names_vehicle_movement_and_reason(tmp_path: Path) -> None:
+    rn, fl = _uturn_scenario(tmp_path / "in", with_link=False)
+    with pytest.raises(ConversionError) as info:
+        convert(rn, fl, tmp_path / "out")
+    assert str(info.value) == (
+        "vehicle flow_32_0: no path in the SUMO net from road 'road_0_1_0' to 'road_1_1_2' "
+        "(route road_0_1_0 road_1_1_2): they meet at intersection intersection_1_1, which has "
+        "no roadLink for the u-turn road_0_1_0 -> road_1_1_2, and no other way leads from "
+        "road_0_1_0 to road_1_1_2")
