@@ -327,7 +327,14 @@ def _verify_user(spec: DatasetSpec) -> dict[str, str]:
     if not spec.lock_file:
         return got
     lock = Path(spec.lock_file)
-    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as exc:
+        raise DatasetError(
+            f"dataset {spec.id!r}: cannot open its lock file {lock} to record or verify its "
+            f"checksums ({exc.strerror or exc}); make the folder of the task file writable, "
+            f"or pin the checksums with sha256: {{FILE: HASH}} in the declaration "
+            f"({spec.declared_in})") from None
     with os.fdopen(fd, "r+", encoding="utf-8") as f:
         fcntl.flock(f, fcntl.LOCK_EX)  # parallel workers may build the same dataset
         data = _read_lock(f, lock)

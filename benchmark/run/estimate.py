@@ -56,11 +56,12 @@ class _Past:
 
 @functools.cache
 def departures(dataset: str, horizon: float) -> int:
-    """Vehicles of a dataset's flow that depart within ``horizon`` seconds (0 if unknown)."""
-    from benchmark.datasets import DATASETS
+    """Vehicles of a dataset's flow that depart within ``horizon`` seconds (0 if unknown: the
+    toy, a native SUMO scenario's routes)."""
+    from benchmark.datasets import find_dataset
 
-    spec = DATASETS.get(dataset)
-    if spec is None or spec.simulator != "sumo":
+    spec = find_dataset(dataset)
+    if spec is None or spec.simulator != "sumo" or spec.format != "cityflow":
         return 0
     try:
         flows = json.loads(spec.flow_path.read_text())
@@ -79,10 +80,10 @@ def departures(dataset: str, horizon: float) -> int:
 @functools.cache
 def last_departure(dataset: str) -> float | None:
     """When the last vehicle of a dataset's flow departs (s), or None if unknown."""
-    from benchmark.datasets import DATASETS
+    from benchmark.datasets import find_dataset
 
-    spec = DATASETS.get(dataset)
-    if spec is None or spec.simulator != "sumo":
+    spec = find_dataset(dataset)
+    if spec is None or spec.simulator != "sumo" or spec.format != "cityflow":
         return None
     try:
         flows = json.loads(spec.flow_path.read_text())
