@@ -112,7 +112,7 @@ def _scenario_specs(args: argparse.Namespace) -> list[Any]:
         known = find_dataset(name)
         if known is not None:
             specs.append(known)
-        elif Path(name).exists() and ("/" in name or Path(name).is_dir() or "." in name):
+        elif Path(name).exists():
             specs.append(spec_from_path(Path(name)))
         else:
             get_dataset(name)  # an unknown id is an error with suggestions, not an empty listing
@@ -594,7 +594,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--build", action="store_true", help="convert to SUMO (cached) and show counts")
     s.add_argument("--validate", action="store_true",
                    help="also run SUMO's own model until every vehicle arrived: no teleports, no "
-                        "collisions, counts match the CityFlow source (exit 1 on a problem)")
+                        "collisions, counts match the source (exit 1 on a problem); and report "
+                        "the load: drain time after the flow, unfinished vehicles at each "
+                        "profile's horizon, teleports by cause, junction collisions, and "
+                        "whether it is oversaturated (a flag, not a problem)")
     s.add_argument("--force", action="store_true", help="rebuild even if cached")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(func=cmd_scenarios)

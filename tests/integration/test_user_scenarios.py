@@ -176,3 +176,50 @@ def test_native_routes_are_normalised_for_the_harness(tmp_path: Path) -> None:
                        r".*t\.rou\.xml.*Mandatory edge 'left0A0' not reachable by "
                        r"vehicle 'bad'"):
         build(spec_from_path(folder))
+
+
+def test_native_observation_and_a_signal_program_of_the_user(tmp_path: Path) -> None:
+    """A native scenario's observation is the environment's features plus its 48 lanes
+    one-hot; the signal feature and the stop-line distance come from the programs that run,
+    here one the user's signals file puts in place of the net's own at junction A0 (red for
+    the first 200 s: every vehicle approaching A0 sees red, and stops before the line)."""
+    import numpy as np
+    from helpers import sim
+
+    from benchmark.env.core import FAR, N_FEATURES, feature_index
+    from benchmark.env.make import build
+    from benchmark.userdata import spec_from_declaration
+
+    folder = tmp_path / "grid"
+    shutil.copytree(REPO / "examples" / "sumo-grid2x2", folder)
+    # Junction A0 all red for 200 s: nobody crosses it meanwhile.
+    (folder / "tls.add.xml").write_text(
+        '<additional>\n    <tlLogic id="A0" type="static" programID="user" offset="0">\n'
+        '        <phase duration="200" state="rrrrrrrrrrrrrrrr"/>\n'
+        '        <phase duration="5" state="GGGgGGGgGGGgGGGg"/>\n    </tlLogic>\n</additional>\n')
+    spec = spec_from_declaration("grid-sig", {"sumo": {"net": "grid.net.xml",
+                                                       "routes": "routes.rou.xml",
+                                                       "signals": "tls.add.xml"}}, folder)
+    sc = build(spec)
+    assert sc.summary["additional_files"] == ["add00_tls.add.xml"]
+    with sim(sc, seed=0, horizon=60, controlled=False) as s:
+        ids, obs = s.reset()
+        assert s.obs_dim == N_FEATURES + 48 and len(s.lane_ids) == 48
+        assert s._ls.trafficlight.getProgram("A0") == "user"
+        sig, dist = feature_index("signal", 48), feature_index("signal_distance", 48)
+        seen_red_close = False
+        for _ in range(59):
+            b = s.step(None)
+            roads = [s._ls.vehicle.getRoadID(v) for v in b.ids]
+            assert not [r for r in roads if r.startswith(("A0", ":A0"))], roads  # none crossed
+            if len(b.ids):
+                lanes = b.obs[:, :48]
+                assert np.allclose(lanes.sum(axis=1), 1.0)  # one-hot
+                on_a0 = np.array([s._ls.vehicle.getRoadID(v).endswith("A0") and
+                                  not s._ls.vehicle.getRoadID(v).startswith(":")
+                                  for v in b.ids])
+                close = on_a0 & (b.obs[:, dist] < FAR)
+                if close.any():
+                    assert (b.obs[close, sig] == 0.0).all()  # red, from the user's program
+                    seen_red_close = True
+        assert seen_red_close
