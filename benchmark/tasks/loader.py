@@ -399,7 +399,9 @@ class _Loader:
             try:
                 out[ds_id] = spec_from_declaration(
                     ds_id, decl.model_dump(), self.path.parent,
-                    declared_in=f"{self.file}:{here.key_line}", lock_file=lock_path(self.path))
+                    # Absolute: manifests record it, and workers may run elsewhere.
+                    declared_in=f"{self.path.resolve()}:{here.key_line}",
+                    lock_file=lock_path(self.path.resolve()))
             except DeclarationError as exc:
                 loc: _Loc = (*at, *exc.where)
                 while loc not in self.origins:

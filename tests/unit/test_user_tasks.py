@@ -77,7 +77,8 @@ def test_extends_builtin_adds_tasks_and_keeps_the_shipped_ones(folder: Path) -> 
     spec = get_dataset("mine")
     assert spec.user and spec.format == "cityflow" and spec.path == folder.resolve()
     assert (spec.roadnet, spec.flow) == ("data/roadnet.json", "data/flow.json")
-    assert spec.declared_in == "my.yaml:4"
+    assert spec.declared_in == f"{folder.resolve() / 'my.yaml'}:4"
+    assert spec.lock_file == str(folder.resolve() / "my.lock.json")
 
 
 def test_a_standalone_file_may_declare_datasets_too(folder: Path) -> None:
@@ -191,7 +192,7 @@ def test_an_error_in_an_inherited_default_names_the_shipped_file(folder: Path) -
 
 def test_a_task_may_only_use_datasets_its_own_file_declares(folder: Path) -> None:
     load_tasks(write(folder, HEAD + CITYFLOW + "tasks:\n" + TASK, "a.yaml"))
-    assert get_dataset("mine").declared_in == "a.yaml:4"
+    assert get_dataset("mine").declared_in == f"{folder.resolve() / 'a.yaml'}:4"
     # Registered in the process by a.yaml, but b.yaml does not declare it.
     got = error_of(write(folder, HEAD + "tasks:\n" + TASK, "b.yaml"))
     assert got.startswith("b.yaml:5: tasks.mine/trajectory-v1.dataset: unknown dataset "
