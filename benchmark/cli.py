@@ -96,26 +96,55 @@ def cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_scenarios(args: argparse.Namespace) -> int:
-    from benchmark.datasets import DATASETS, get_dataset
+def _scenario_specs(args: argparse.Namespace) -> list[Any]:
+    """The datasets ``scenarios`` shows: the ids and paths named (a path is a CityFlow or
+    SUMO folder or file, :func:`benchmark.userdata.spec_from_path`), else every shipped
+    dataset and every one the ``--tasks-file`` declares."""
+    from benchmark.datasets import all_datasets, find_dataset, get_dataset
+    from benchmark.userdata import spec_from_path
 
-    for name in args.datasets or []:
-        get_dataset(name)  # an unknown id is an error with suggestions, not an empty listing
+    if args.tasks_file:
+        _registry(args)  # registers the datasets the file declares
+    if not args.datasets:
+        return list(all_datasets().values())
+    specs = []
+    for name in args.datasets:
+        known = find_dataset(name)
+        if known is not None:
+            specs.append(known)
+        elif Path(name).exists():
+            specs.append(spec_from_path(Path(name)))
+        else:
+            get_dataset(name)  # an unknown id is an error with suggestions, not an empty listing
+    return specs
+
+
+def _horizons(registry: Any, dataset: str) -> dict[str, float] | None:
+    """Per profile, the longest horizon of the registry's tasks on ``dataset`` (None: no
+    task uses it, validation then reports the shipped profiles' default horizons)."""
+    tasks = [t for t in registry if t.dataset == dataset]
+    if not tasks:
+        return None
+    return {name: max(float(t.profile(name).horizon) for t in tasks) for name in tasks[0].profiles}
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
     rows = []
     ok = True
-    for ds in DATASETS.values():
-        if args.datasets and ds.id not in args.datasets:
-            continue
+    registry = _registry(args) if args.validate else None
+    for ds in _scenario_specs(args):
         row: dict[str, Any] = {"id": ds.id, "paper": ds.paper_name or "-",
-                               "description": ds.description}
+                               "description": ds.description or ds.source}
+        if ds.user and ds.description:
+            row["source"] = ds.source
         if args.build or args.validate:
             from benchmark.env.make import build, validate
 
-            sc = build(ds.id, force=args.force)
+            sc = build(ds, force=args.force)
             row.update({k: sc.summary[k] for k in ("vehicles", "lanes", "signals", "roads")})
             row["folder"] = str(sc.folder)
             if args.validate:
-                rep = validate(sc)
+                rep = validate(sc, horizons=_horizons(registry, ds.id))
                 row["validation"] = rep.to_dict()
                 ok &= rep.ok
         rows.append(row)
@@ -126,15 +155,42 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
         counts = (f" vehicles={r['vehicles']} lanes={r['lanes']} signals={r['signals']}"
                   if "vehicles" in r else "")
         print(f"{r['id']:5s} {r['paper']:5s} {r['description']}{counts}")
+        if "source" in r:
+            print(f"      {r['source']}")
         if "validation" in r:
             v = r["validation"]
             status = "OK" if v["ok"] else "PROBLEMS: " + "; ".join(v["problems"])
             print(f"      SUMO's own model: {v['arrived']}/{v['vehicles']} arrived by t={v['sim_end']:g} s, "
                   f"teleports={v['teleports']} collisions={v['collisions']} "
                   f"mean travel time={v['mean_travel_time']:.1f} s ({v['wall_time']:.1f} s wall) -> {status}")
+            if v["horizons"]:  # SUMO scenarios (the toy's check has no load figures)
+                _print_load(v)
     if not (args.build or args.validate):
         print("\n(add --build to convert them to SUMO, --validate to also drive them with SUMO's model)")
     return 0 if ok else 1
+
+
+def _print_load(v: dict[str, Any]) -> None:
+    """The load part of a validation: drain time, unfinished vehicles per profile horizon,
+    teleports by cause, junction collisions, the oversaturation flag."""
+    drain = ("did not empty" if v["drain_time"] is None
+             else f"empty {v['drain_time']:g} s after it")
+    print(f"      load: the flow's last departure at t={v['last_departure']:g} s, the network "
+          f"{drain}; at that time {v['pending_at_flow_end']} vehicles waited to enter and "
+          f"{v['running_at_flow_end']} drove; largest insertion delay "
+          f"{v['max_depart_delay']:g} s")
+    if v["unfinished_at"]:
+        parts = ", ".join(f"{name} {v['horizons'][name]:g} s: {n}"
+                          for name, n in v["unfinished_at"].items())
+        print(f"      unfinished vehicles at each profile's horizon (due before it, not "
+              f"arrived by it): {parts}")
+    if v["teleports_by_cause"]:
+        parts = ", ".join(f"{c} {n}" for c, n in sorted(v["teleports_by_cause"].items()))
+        print(f"      teleports by cause: {parts}")
+    print(f"      junction collisions: {v['junction_collisions']}")
+    for w in v["warnings"]:
+        head, _, rest = w.partition(": ")
+        print(f"      {head.upper()}: {rest}")
 
 
 def cmd_demos(args: argparse.Namespace) -> int:
@@ -541,11 +597,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_list)
 
     s = sub.add_parser("scenarios", help="list the datasets; --build converts them to SUMO, --validate drives them")
-    s.add_argument("datasets", nargs="*", help="dataset ids (default: all)")
+    s.add_argument("datasets", nargs="*",
+                   help="dataset ids (default: all, with those --tasks-file declares), or paths: "
+                        "a CityFlow folder or roadnet .json, a SUMO folder or .net.xml")
     s.add_argument("--build", action="store_true", help="convert to SUMO (cached) and show counts")
     s.add_argument("--validate", action="store_true",
                    help="also run SUMO's own model until every vehicle arrived: no teleports, no "
-                        "collisions, counts match the CityFlow source (exit 1 on a problem)")
+                        "collisions, counts match the source (exit 1 on a problem); and report "
+                        "the load: drain time after the flow, unfinished vehicles at each "
+                        "profile's horizon, teleports by cause, junction collisions, and "
+                        "whether it is oversaturated (a flag, not a problem)")
     s.add_argument("--force", action="store_true", help="rebuild even if cached")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(func=cmd_scenarios)
@@ -660,7 +721,9 @@ def main(argv: list[str] | None = None) -> int:
 
         # Through the environment, so spawned workers (and Ray workers started here) see it.
         os.environ["LEARNSIM_NGSIM_CSV"] = str(Path(args.ngsim_csv).resolve())
+    from benchmark.convert import ConversionError
     from benchmark.datasets import DatasetError
+    from benchmark.native import NativeScenarioError
     from benchmark.ngsim import NgsimDataMissing
     from benchmark.plugins import PluginError
     from benchmark.results import ReportError
@@ -671,6 +734,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except (TaskConfigError, PluginError, DatasetError, SumoUnavailableError,
-            BackendError, NgsimDataMissing, ReportError) as exc:
+            BackendError, NgsimDataMissing, ReportError, ConversionError,
+            NativeScenarioError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -18,14 +18,24 @@ from benchmark import scenario as _scenario
 from benchmark.datasets import DatasetSpec, get_dataset
 from benchmark.env.core import TrafficSim
 from benchmark.env.toy import ToySim, build_toy, validate_toy
+from benchmark.native import build_native
 from benchmark.scenario import Scenario, ValidationReport, build_from_files, validate_sumo
 
 
-def build(dataset_id: str, *, force: bool = False) -> Scenario:
-    """Verify a registered dataset's checksums and return its (cached) build: SUMO's for a
-    CityFlow dataset (converted once), the toy's for a toy dataset (no SUMO needed)."""
-    spec: DatasetSpec = get_dataset(dataset_id)
+def build(dataset: str | DatasetSpec, *, force: bool = False) -> Scenario:
+    """Verify a dataset's checksums and return its (cached) build: SUMO's for a CityFlow
+    dataset (converted once) or a native SUMO one (:mod:`benchmark.native`), the toy's for
+    a toy dataset (no SUMO needed).
+
+    Args:
+        dataset: A registered id (shipped, or declared by a loaded task file), or a spec
+            (:func:`benchmark.userdata.spec_from_path`).
+        force: Rebuild even if a finished build exists.
+    """
+    spec: DatasetSpec = get_dataset(dataset) if isinstance(dataset, str) else dataset
     spec.verify()
+    if spec.format == "sumo":
+        return build_native(spec, cache=_scenario.CACHE_ROOT / "scenarios", force=force)
     if spec.simulator == "toy":
         # The cache root is read at call time: LEARNSIM_CACHE and tests may move it.
         return build_toy(spec.id, spec.roadnet_path, spec.flow_path,
@@ -33,13 +43,14 @@ def build(dataset_id: str, *, force: bool = False) -> Scenario:
     return build_from_files(spec.id, spec.roadnet_path, spec.flow_path, force=force)
 
 
-def validate(scenario: Scenario, *, seed: int = 0,
-             max_time: float | None = None) -> ValidationReport:
+def validate(scenario: Scenario, *, seed: int = 0, max_time: float | None = None,
+             horizons: dict[str, float] | None = None) -> ValidationReport:
     """Drive a scenario with its own model until every vehicle arrived, and check it (SUMO:
-    :func:`benchmark.scenario.validate_sumo`; toy: :func:`benchmark.env.toy.validate_toy`)."""
+    :func:`benchmark.scenario.validate_sumo`, which also measures drain time and unfinished
+    vehicles at ``horizons``; toy: :func:`benchmark.env.toy.validate_toy`)."""
     if scenario.simulator == "toy":
         return validate_toy(scenario, seed=seed, max_time=max_time)
-    return validate_sumo(scenario, seed=seed, max_time=max_time)
+    return validate_sumo(scenario, seed=seed, max_time=max_time, horizons=horizons)
 
 
 def sim_class(scenario: Any) -> type:
