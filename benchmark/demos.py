@@ -28,6 +28,8 @@ from typing import Any
 
 import numpy as np
 
+from benchmark.env.core import N_FEATURES, feature_index
+
 #: Bump when the stored layout changes.
 FORMAT_VERSION = 1
 
@@ -107,9 +109,16 @@ class Demonstrations:
         return len(self.t)
 
     def trajectory(self) -> dict[str, np.ndarray]:
-        """Columns in :class:`~benchmark.env.core.TrajectoryLog` layout, for the metrics."""
+        """Columns in :class:`~benchmark.env.core.TrajectoryLog` layout, for the metrics.
+
+        ``gap`` is read from ``obs`` (its ``gap`` feature, the value the evaluation log stores
+        beside it), so that demonstrations recorded before the log had the column serve the
+        realism metrics unchanged.
+        """
+        gap = self.obs[:, feature_index("gap", self.obs.shape[1] - N_FEATURES)] \
+            if self.obs.shape[1] >= N_FEATURES else np.full(self.n_rows, np.nan)
         return {"t": self.t, "vehicle": self.vehicle, "position": self.position,
-                "speed": self.speed, "lane": self.lane}
+                "speed": self.speed, "lane": self.lane, "gap": gap.astype(np.float64)}
 
     def transitions(self) -> dict[str, np.ndarray]:
         """Aligned ``(obs, action, next_obs, terminal, truncated)`` per row, for (s, a, s')

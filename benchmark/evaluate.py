@@ -28,6 +28,7 @@ from benchmark.env.make import build, make_sim
 from benchmark.experts import expert_for
 from benchmark.metrics import run_summary, trajectory_rmse
 from benchmark.oracles import one_step_error
+from benchmark.realism import realism_metrics
 from benchmark.scenario import Scenario
 from benchmark.vtypes import write_vtype_variant
 
@@ -141,14 +142,20 @@ def n_scheduled(route_file: Path, horizon: float) -> int:
 def evaluate_trajectory(task: Any, horizon: float, policy: Any, seed: int,
                         demos: Demonstrations, *, scenario: Scenario | None = None) -> EvalResult:
     """The trajectory protocol: RMSE of position and speed against the demonstrations, plus
-    collisions, red-light violations, unfinished vehicles and mean travel time."""
+    collisions, red-light violations, unfinished vehicles, mean travel time and the
+    distributional realism metrics (:mod:`benchmark.realism`)."""
     scenario = scenario or build(task.dataset)
     t0 = time.perf_counter()
     sim, _ = rollout(task, horizon, policy, seed, scenario=scenario)
     traj = sim.log.arrays()
-    metrics = trajectory_rmse(demos.trajectory(), traj, horizon=horizon,
+    expert = demos.trajectory()
+    metrics = trajectory_rmse(expert, traj, horizon=horizon,
                               step_length=task.step_length,
                               n_vehicles=len(demos.meta["vehicle_ids"]))
+    # The signal plan is the scenario's (read from the evaluated run; both runs share it).
+    metrics.update(realism_metrics(expert, traj, horizon=horizon, step_length=task.step_length,
+                                   lane_ids=list(demos.meta["lane_ids"]),
+                                   signal_cycles=sim.signal_cycles()))
     metrics.update(run_summary(sim.stats, n_scheduled=n_scheduled(
         expert_for(task).base_route_file(task, scenario), horizon)))
     if expert_for(task).model != "data":  # a replay of recorded data acts only inside its rollout

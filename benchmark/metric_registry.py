@@ -10,6 +10,7 @@ import difflib
 from dataclasses import dataclass
 from typing import Literal
 
+from benchmark import realism
 from benchmark.protocols import protocols
 
 Direction = Literal["min", "max", "none"]
@@ -43,6 +44,24 @@ class MetricSpec:
         if self.direction == "max":
             return a > b
         return False
+
+
+def _realism_specs() -> list[MetricSpec]:
+    """One metric per distance and feature of :mod:`benchmark.realism`."""
+    out = []
+    for f in realism.FEATURES:
+        units = {"w1": f.unit, "ks": "", "energy": f"({f.unit})^1/2" if f.unit else ""}
+        names = {"w1": ("W1", "Wasserstein-1 distance"), "ks": ("KS", "Kolmogorov-Smirnov statistic"),
+                 "energy": ("E", "Energy distance")}
+        for d in realism.DISTANCES:
+            short, long = names[d]
+            out.append(MetricSpec(
+                realism.metric_name(d, f.name), f"{f.label} {short}", units[d], "min",
+                f"{long} between the run's and the expert's distribution of "
+                f"{f.label.lower()}: {f.description}.",
+                ".3f" if d == "ks" else ".2f",
+            ))
+    return out
 
 
 METRICS: dict[str, MetricSpec] = {
@@ -117,6 +136,14 @@ METRICS: dict[str, MetricSpec] = {
             f"(benchmark.oracles.state_classes).",
             ".3f",
         ) for cls in ("free", "following", "signal", "queued", "junction")],
+        MetricSpec(
+            realism.SCORE, "Realism", "", "min",
+            "Composite distributional realism: weighted mean over the realism features of "
+            "Wasserstein-1 against the expert / the feature's scale (benchmark.realism.FEATURES; "
+            "0 = the expert's distributions).",
+            ".2f",
+        ),
+        *_realism_specs(),
     ]
 }
 

@@ -185,10 +185,13 @@ class RunStats:
 
 
 class TrajectoryLog:
-    """Per step and vehicle: time, vehicle index, route position, speed, lane index.
+    """Per step and vehicle: time, vehicle index, route position, speed, lane index, gap.
 
     Route position is the distance driven since insertion (SUMO's odometer, integrated from
-    the speeds of the Euler update, which is exact for SUMO's default integration).
+    the speeds of the Euler update, which is exact for SUMO's default integration). ``gap``
+    is the observation's ``gap`` feature (bumper-to-bumper distance to the leader, ``FAR``
+    if none), kept so that the realism metrics (:mod:`benchmark.realism`) read headways
+    from an evaluation run exactly as from the demonstrations, which carry it in ``obs``.
     """
 
     def __init__(self) -> None:
@@ -197,9 +200,10 @@ class TrajectoryLog:
         self._pos: list[np.ndarray] = []
         self._spd: list[np.ndarray] = []
         self._lane: list[np.ndarray] = []
+        self._gap: list[np.ndarray] = []
 
     def add(self, t: float, vidx: np.ndarray, pos: np.ndarray, spd: np.ndarray,
-            lane: np.ndarray) -> None:
+            lane: np.ndarray, gap: np.ndarray) -> None:
         """Append one step (arrays are copied)."""
         n = len(vidx)
         self._t.append(np.full(n, t, dtype=np.float64))
@@ -207,14 +211,15 @@ class TrajectoryLog:
         self._pos.append(pos.astype(np.float64, copy=True))
         self._spd.append(spd.astype(np.float64, copy=True))
         self._lane.append(lane.astype(np.int32, copy=True))
+        self._gap.append(gap.astype(np.float64, copy=True))
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """Concatenated columns: ``t, vehicle, position, speed, lane``."""
+        """Concatenated columns: ``t, vehicle, position, speed, lane, gap``."""
         def cat(xs: list[np.ndarray], dt: Any) -> np.ndarray:
             return np.concatenate(xs) if xs else np.zeros(0, dtype=dt)
         return {"t": cat(self._t, np.float64), "vehicle": cat(self._v, np.int32),
                 "position": cat(self._pos, np.float64), "speed": cat(self._spd, np.float64),
-                "lane": cat(self._lane, np.int32)}
+                "lane": cat(self._lane, np.int32), "gap": cat(self._gap, np.float64)}
 
 
 class TrafficSim:
@@ -328,6 +333,9 @@ class TrafficSim:
                                    dtype=np.int64)
         tls_ids = sorted({c.getTLSID() for ln in normal for c in ln.getOutgoing() if c.getTLSID()})
         self._tls_ids = tls_ids
+        # Normal lane -> the signal at its end (the realism metrics' signalised approaches).
+        self._lane_tls = {self._lane_key[ln.getID()]: c.getTLSID()
+                          for ln in normal for c in ln.getOutgoing() if c.getTLSID()}
         tls_len: dict[str, int] = {}
         for ln in normal:
             for c in ln.getOutgoing():
@@ -408,6 +416,7 @@ class TrafficSim:
         self.stats = RunStats()
         self.log = TrajectoryLog()
         self.time_in_sumo = 0.0
+        self._tls_cycle = self._read_cycles()
         self._alloc(len(self.vehicle_ids))
         self._ids: list[str] = []
         self._vidx = np.zeros(0, dtype=np.int64)
@@ -421,6 +430,22 @@ class TrafficSim:
         # The network is empty at t=0 until the first step inserts vehicles.
         self._advance()
         return list(self._ids), self._obs.copy()
+
+    def _read_cycles(self) -> dict[str, float]:
+        """Cycle length (s) of each signal's running program at the start of the episode."""
+        tl = self._ls.trafficlight
+        out: dict[str, float] = {}
+        for tls in self._tls_ids:
+            prog = tl.getProgram(tls)
+            logic = next((lg for lg in tl.getAllProgramLogics(tls) if lg.programID == prog), None)
+            out[tls] = float(sum(ph.duration for ph in logic.phases)) if logic is not None else 0.0
+        return out
+
+    def signal_cycles(self) -> dict[int, float]:
+        """Normal lane index -> cycle length (s) of the signal at its end, for every lane that
+        ends at a signal (read at the last :meth:`reset`; still valid after :meth:`close`)."""
+        cycles = getattr(self, "_tls_cycle", {})
+        return {lane: cycles.get(tls, 0.0) for lane, tls in sorted(self._lane_tls.items())}
 
     def close(self) -> None:
         """Close the simulation."""
@@ -862,7 +887,8 @@ class TrafficSim:
         self._cur = {"vehicle": vidx.astype(np.int32), "lane": normal_lane.astype(np.int32),
                      "position": self._odo[vidx], "speed": spd}
         if self.record and n:
-            self.log.add(now, vidx, self._cur["position"], spd, normal_lane)
+            self.log.add(now, vidx, self._cur["position"], spd, normal_lane,
+                         obs[:, feature_index("gap", m)])
         if now >= self.horizon - 1e-9 or sim.getMinExpectedNumber() <= 0:
             self._done = True
         return list(arrived)

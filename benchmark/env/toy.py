@@ -81,6 +81,7 @@ from benchmark.env.core import (
     _flow_min_gaps,
     _max_speed,
     _vehicle_ids,
+    feature_index,
 )
 from benchmark.oracles import IDM_STEPPING, STOPLINE_MARGIN
 from benchmark.scenario import Scenario, ValidationReport
@@ -449,6 +450,10 @@ class ToySim:
     def close(self) -> None:
         """Nothing to release (kept for the interface)."""
 
+    def signal_cycles(self) -> dict[int, float]:
+        """Lane index -> cycle length (s) of the signal at its end (as ``TrafficSim``'s)."""
+        return {e: float(sum(sig.durations)) for e, sig in sorted(self._sig_of_edge.items())}
+
     @property
     def time(self) -> float:
         """Current simulation time (s)."""
@@ -685,7 +690,8 @@ class ToySim:
         self._observe(idx, crossed_red, now)
         st.vehicle_steps += len(idx)
         if self.record and len(idx):
-            self.log.add(now, idx, self._odo[idx], self._v[idx], self._cur["lane"])
+            gap = self._obs[:, feature_index("gap", len(self._lane_ids))]
+            self.log.add(now, idx, self._odo[idx], self._v[idx], self._cur["lane"], gap)
         if now >= self.horizon - 1e-9 or not (self._state < 2).any():
             self._done = True
         self.time_in_sumo += time.perf_counter() - t0
