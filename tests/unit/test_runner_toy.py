@@ -67,9 +67,11 @@ def test_expert_rerun_is_exact_and_rows_are_stored(swept: dict[str, Any]) -> Non
         assert man["status"] == "finished" and man["scenario"]["simulator"] == "toy"
         rows = pd.read_parquet(Path(run.spec.run_dir) / "metrics.parquet")
         metrics = dict(zip(rows["metric"], rows["value"], strict=True))
-        assert {"rmse_position", "rmse_speed", "collisions"} <= set(metrics)
+        assert {"rmse_position", "rmse_speed", "collisions", "realism_score",
+                "realism_w1_queue", "realism_ks_headway", "realism_energy_jerk"} <= set(metrics)
         if run.spec.method == "Expert" and run.spec.task_id == "toy/trajectory-v0":
             assert metrics["rmse_position"] == 0.0  # the deterministic IDM re-run
+            assert metrics["realism_score"] == 0.0
 
 
 def test_resume_runs_nothing_and_changes_no_byte(swept: dict[str, Any]) -> None:
