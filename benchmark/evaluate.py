@@ -77,6 +77,8 @@ class EvalResult:
     wall_time: float
     command: list[str]
     trajectory: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
+    #: Lane index -> cycle (s) of the signal at the lane's end (the realism metrics' approaches).
+    signal_cycles: dict[int, float] = field(default_factory=dict)
 
 
 def rollout(task: Any, horizon: float, policy: Any, seed: int, *, scenario: Scenario | None = None,
@@ -153,15 +155,15 @@ def evaluate_trajectory(task: Any, horizon: float, policy: Any, seed: int,
                               step_length=task.step_length,
                               n_vehicles=len(demos.meta["vehicle_ids"]))
     # The signal plan is the scenario's (read from the evaluated run; both runs share it).
+    cycles = sim.signal_cycles()
     metrics.update(realism_metrics(expert, traj, horizon=horizon, step_length=task.step_length,
-                                   lane_ids=list(demos.meta["lane_ids"]),
-                                   signal_cycles=sim.signal_cycles()))
+                                   lane_ids=list(demos.meta["lane_ids"]), signal_cycles=cycles))
     metrics.update(run_summary(sim.stats, n_scheduled=n_scheduled(
         expert_for(task).base_route_file(task, scenario), horizon)))
     if expert_for(task).model != "data":  # a replay of recorded data acts only inside its rollout
         metrics.update(one_step_metrics(policy, demos))
     return EvalResult(metrics, sim.stats.steps, sim.stats.vehicle_steps,
-                      time.perf_counter() - t0, sim.command, traj)
+                      time.perf_counter() - t0, sim.command, traj, cycles)
 
 
 def one_step_metrics(policy: Any, demos: Demonstrations) -> dict[str, float]:

@@ -295,6 +295,56 @@ def features(traj: dict[str, np.ndarray], *, horizon: float, step_length: float,
     return out
 
 
+def lane_lengths(demos_obs: np.ndarray, lane: np.ndarray, n_lanes: int,
+                 length_column: int) -> np.ndarray:
+    """Each lane's length (m) read from observations (their ``lane_length`` feature); NaN
+    for a lane no row was on."""
+    out = np.full(n_lanes, np.nan)
+    ok = (lane >= 0) & (lane < n_lanes)
+    out[lane[ok]] = np.asarray(demos_obs, dtype=np.float64)[ok, length_column]
+    return out
+
+
+#: Seconds of one cell of the fundamental diagram (:func:`fundamental_diagram`).
+FD_WINDOW = 60.0
+
+
+def fundamental_diagram(traj: dict[str, np.ndarray], *, lengths: np.ndarray, horizon: float,
+                        step_length: float, window: float = FD_WINDOW,
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Density and flow per lane and time window, by Edie's generalised definitions.
+
+    For a lane of length ``L`` and a window of ``T`` seconds, with the time ``TTS`` and the
+    distance ``TTD`` that vehicles spent and drove on it: density ``k = TTS / (L T)`` and flow
+    ``q = TTD / (L T)``. A vehicle inside a junction counts on the lane it came from (the
+    log's lane column), in both runs alike.
+
+    Args:
+        traj: Columns ``t, vehicle, speed, lane``.
+        lengths: Lane index -> length (m); lanes with NaN are left out.
+        horizon: Simulated seconds (later rows are dropped).
+        step_length: Seconds per step.
+        window: Seconds per cell (the horizon if shorter).
+
+    Returns:
+        ``(k veh/km, q veh/h)`` of every (lane, window) cell that had a vehicle.
+    """
+    c = _clip_horizon(traj, horizon, step_length)
+    win = min(float(window), float(horizon))
+    n_win = max(int(np.floor(horizon / win + 1e-9)), 1)
+    lane = c["lane"].astype(np.int64)
+    w = np.minimum(np.floor((c["t"] - 1e-9) / win).astype(np.int64), n_win - 1)
+    ok = (lane >= 0) & (lane < len(lengths)) & (w >= 0)
+    ok[ok] &= np.isfinite(lengths[lane[ok]]) & (lengths[lane[ok]] > 0)
+    tts = np.zeros((len(lengths), n_win))
+    ttd = np.zeros((len(lengths), n_win))
+    np.add.at(tts, (lane[ok], w[ok]), step_length)
+    np.add.at(ttd, (lane[ok], w[ok]), c["speed"][ok] * step_length)
+    cell = tts > 0
+    area = np.broadcast_to(lengths[:, None], tts.shape)[cell] * win
+    return tts[cell] / area * 1000.0, ttd[cell] / area * 3600.0
+
+
 # ---------------------------------------------------------------------------------------------
 # Metrics of a run
 # ---------------------------------------------------------------------------------------------

@@ -17,8 +17,10 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from benchmark import realism
 from benchmark.atomicio import atomic_write
 from benchmark.demos import DemonstrationError, Demonstrations
+from benchmark.env.core import N_FEATURES, feature_index
 from benchmark.figures.plots import (
     CASE_STUDY_VEHICLES,
     DEFAULT_GAPS,
@@ -27,12 +29,14 @@ from benchmark.figures.plots import (
     _curve,
     calibration_figure,
     desired_speed_figure,
+    fundamental_diagram_figure,
     ground_truth_reward,
     learned_reward_figure,
     plugin_colors,
     position_time_figure,
     read_calibration_curve,
     read_diagnostics,
+    realism_ecdf_figure,
     reward_heatmap,
     rmse_time_figure,
     save_svg,
@@ -159,6 +163,70 @@ def _trajectory_figures(task_id: str, by_method: Mapping[str, list[StoredRun]], 
             "(benchmark.metrics.rmse_over_time; vehicles present in only one run count). "
             "Line: mean over a method's finished runs (n in the legend); band: their range.",
         ))
+    if horizon > 0:
+        _realism_figures(task_id, demos, expert, trajs, horizon, step, folder, figs, notes)
+
+
+def _realism_figures(task_id: str, demos: Demonstrations, expert: dict[str, np.ndarray],
+                     trajs: Mapping[str, list[tuple[StoredRun, dict[str, np.ndarray]]]],
+                     horizon: float, step: float, folder: Path, figs: list[FigureRef],
+                     notes: list[str]) -> None:
+    """(f): each method's realism distributions beside the expert's, and the fundamental
+    diagram; one run per method (its first), as the position figure."""
+    lane_ids = list(demos.meta.get("lane_ids", []))
+    first = {name: runs[0] for name, runs in trajs.items()}
+    # The signal plan the evaluation recorded (any run of the task: it is the scenario's).
+    recorded = [r.manifest.get("signal_cycles") for r, _ in first.values()]
+    plan = next((c for c in recorded if isinstance(c, dict)), None)
+    index = {lane: k for k, lane in enumerate(lane_ids)}
+    cycles = {index[lane]: float(c) for lane, c in (plan or {}).items() if lane in index}
+    approach, cyc = realism.approach_of_lanes(lane_ids, cycles)
+
+    def feats(tr: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        return realism.features(tr, horizon=horizon, step_length=step, approach=approach,
+                                cycles=cyc)
+
+    ex = feats(expert)
+    runs = {name: feats(tr) for name, (_, tr) in first.items()}
+    if plan is None:
+        notes.append("Queue and throughput distributions omitted: these runs predate the "
+                     "signal plan in the manifest (rerun them to draw them).")
+        for f in (ex, *runs.values()):
+            f["queue"] = f["throughput"] = np.zeros(0)
+    panels = [(f.name, f"{f.label} ({f.unit})" if f.unit else f.label) for f in realism.FEATURES]
+    reps = ", ".join(f"{name} rep {r.rep}" for name, (r, _) in first.items())
+    figs.append(_save(
+        realism_ecdf_figure(ex, runs, panels, f"{task_id}: distributions against the expert"),
+        folder, "realism_ecdf.svg", "realism_ecdf", "Distributions against the expert",
+        "Empirical CDF of each realism feature (benchmark.realism; the README says what one "
+        "sample is): the expert demonstrations (red) and one evaluation run per method "
+        f"({reps}). The Expert row's curve (dotted) is the expert under another seed: the "
+        "noise floor. A curve to the right means larger values.",
+    ))
+    n_lanes = len(lane_ids)
+    if demos.obs.shape[1] != n_lanes + N_FEATURES:
+        notes.append("Fundamental diagram omitted: the demonstrations' observations do not "
+                     f"have the layout of {n_lanes} lanes + {N_FEATURES} features (no lane "
+                     "lengths).")
+        return
+    lengths = realism.lane_lengths(demos.obs, np.asarray(demos.lane, dtype=np.int64), n_lanes,
+                                   feature_index("lane_length", demos.obs.shape[1] - N_FEATURES))
+
+    def fd(tr: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        return realism.fundamental_diagram(tr, lengths=lengths, horizon=horizon,
+                                           step_length=step)
+
+    window = min(realism.FD_WINDOW, horizon)
+    figs.append(_save(
+        fundamental_diagram_figure(fd(expert), {name: fd(tr) for name, (_, tr) in first.items()},
+                                   f"{task_id}: flow against density"),
+        folder, "fundamental_diagram.svg", "fundamental_diagram",
+        "Fundamental diagram (flow against density)",
+        f"One point per lane and {window:g} s window, by Edie's definitions (time spent and "
+        "distance driven on the lane over its length and the window; "
+        "benchmark.realism.fundamental_diagram): each method's evaluation run (colour) over the "
+        f"expert demonstrations (red), on this task's network ({reps}).",
+    ))
 
 
 def _calibration_figures(task_id: str, by_method: Mapping[str, list[StoredRun]], folder: Path,

@@ -578,3 +578,108 @@ def learned_reward_figure(grid: Mapping[str, np.ndarray], title: str) -> Figure:
                            label="reward" if name == "ground truth" else "learned reward")
         fig.suptitle(title)
     return fig
+
+
+# --------------------------------------------------------------------------------------------
+# (f) realism: distributions beside the expert's, and the fundamental diagram
+# --------------------------------------------------------------------------------------------
+
+#: Points at which an ECDF is drawn (a run's speed sample has one value per vehicle-step;
+#: drawing every one would make a megabyte of SVG for no visible difference).
+ECDF_POINTS = 200
+
+
+def _ecdf(sample: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    s = np.sort(np.asarray(sample, dtype=float))
+    return np.searchsorted(s, grid, side="right") / len(s)
+
+
+def realism_ecdf_figure(expert: Mapping[str, np.ndarray],
+                        runs: Mapping[str, Mapping[str, np.ndarray]],
+                        features: Sequence[tuple[str, str]], title: str) -> Figure:
+    """ECDF of each realism feature: the expert's and every method's, one panel per feature.
+
+    Args:
+        expert: Feature name -> the demonstrations' sample (:func:`benchmark.realism.features`).
+        runs: Method -> feature name -> one evaluation run's sample, in legend order.
+        features: ``(name, axis label)`` of the panels, in order.
+        title: Figure title.
+
+    A panel's x axis runs over the 0.5 to 99.5 percentiles of all samples pooled, so one
+    runaway value does not squash the rest; a feature without an expert sample (no signal on
+    the network) gets an empty panel that says so.
+    """
+    cols = 3
+    rows = max(math.ceil(len(features) / cols), 1)
+    with style():
+        fig = new_figure(10.0, 2.6 * rows + 0.6)
+        axes = fig.subplots(rows, cols, squeeze=False).reshape(-1)
+        for ax, (name, label) in zip(axes, features, strict=False):
+            ex = np.asarray(expert.get(name, np.zeros(0)), dtype=float)
+            samples = {m: np.asarray(f.get(name, np.zeros(0)), dtype=float) for m, f in runs.items()}
+            pooled = np.concatenate([ex, *[s for s in samples.values() if len(s)]])
+            ax.set_xlabel(label)
+            if len(ex) == 0 or len(pooled) == 0:
+                ax.text(0.5, 0.5, "no expert sample", ha="center", va="center",
+                        transform=ax.transAxes)
+                continue
+            lo, hi = np.percentile(pooled, [0.5, 99.5])
+            if hi <= lo:
+                lo, hi = lo - 0.5, hi + 0.5
+            grid = np.linspace(lo, hi, ECDF_POINTS)
+            ax.step(grid, _ecdf(ex, grid), where="post", color=EXPERT_COLOR, linewidth=2.2,
+                    alpha=0.8, label="Expert (demonstrations)")
+            for m, s in samples.items():
+                if len(s):
+                    ax.step(grid, _ecdf(s, grid), where="post", color=method_color(m), label=m,
+                            linestyle=":" if m == "Expert" else "-")
+            ax.set_ylim(0.0, 1.02)
+        for ax in axes[len(features):]:
+            ax.set_visible(False)
+        for ax in axes[::cols]:
+            ax.set_ylabel("ECDF")
+        handles, labels = axes[0].get_legend_handles_labels()
+        if handles:
+            fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 5),
+                       frameon=False)
+        fig.suptitle(title)
+    return fig
+
+
+def fundamental_diagram_figure(expert: tuple[np.ndarray, np.ndarray],
+                               runs: Mapping[str, tuple[np.ndarray, np.ndarray]],
+                               title: str) -> Figure:
+    """Flow against density (one point per lane and time window): the expert's and each
+    method's, one panel per method beside the expert's points in grey.
+
+    Args:
+        expert: ``(density veh/km, flow veh/h)`` of the demonstrations
+            (:func:`benchmark.realism.fundamental_diagram`).
+        runs: Method -> the same for one of its evaluation runs, in legend order.
+        title: Figure title.
+    """
+    k = max(len(runs), 1)
+    cols = min(k, 4)
+    rows = math.ceil(k / cols)
+    kmax = max([float(np.max(expert[0], initial=0.0))]
+               + [float(np.max(r[0], initial=0.0)) for r in runs.values()]) * 1.05 or 1.0
+    qmax = max([float(np.max(expert[1], initial=0.0))]
+               + [float(np.max(r[1], initial=0.0)) for r in runs.values()]) * 1.05 or 1.0
+    with style():
+        fig = new_figure(min(2.6 * cols + 0.6, 12.0), 2.5 * rows + 0.6)
+        axes = fig.subplots(rows, cols, squeeze=False, sharex=True, sharey=True).reshape(-1)
+        for ax, (m, (dens, flow)) in zip(axes, runs.items(), strict=False):
+            ax.scatter(expert[0], expert[1], s=6, color=EXPERT_COLOR, alpha=0.35,
+                       linewidths=0, label="Expert (demonstrations)")
+            ax.scatter(dens, flow, s=6, color=method_color(m), alpha=0.6, linewidths=0, label=m)
+            ax.set_title(m)
+            ax.set_xlim(0.0, kmax)
+            ax.set_ylim(0.0, qmax)
+        for ax in axes[len(runs):]:
+            ax.set_visible(False)
+        for ax in axes[::cols]:
+            ax.set_ylabel("flow (veh/h)")
+        for ax in axes[-cols:]:
+            ax.set_xlabel("density (veh/km)")
+        fig.suptitle(title)
+    return fig

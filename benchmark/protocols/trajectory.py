@@ -3,8 +3,10 @@
 A method learns from the expert's demonstrations; its policy drives every vehicle of the
 task's scenario under the evaluation seed, and the run is compared with the demonstrations:
 RMSE of position and speed, plus collisions, red-light violations, unfinished vehicles,
-mean travel time and (for a speed policy) its one-step error on the demonstration states.
-The evaluated trajectory is kept beside the metrics (``trajectory.npz``) for the figures.
+mean travel time, the distributional realism metrics (:mod:`benchmark.realism`) and (for a
+speed policy) its one-step error on the demonstration states. The evaluated trajectory is
+kept beside the metrics (``trajectory.npz``) and the signal cycles per lane in the manifest
+(``signal_cycles``), for the figures.
 """
 
 from __future__ import annotations
@@ -29,9 +31,13 @@ class TrajectoryProtocol(Protocol):
         # `allow_pickle: bool` too; the keys here are array names.
         np.savez_compressed(run.run_dir / "trajectory.npz",
                             **res.trajectory)  # type: ignore[arg-type]
+        lane_ids = run.ctx.demos.meta["lane_ids"]
         return Evaluation({type(run.method).name: dict(res.metrics)}, res.sim_steps,
                           {"vehicle_steps_eval": res.vehicle_steps,
-                           "sumo_command_eval": res.command})
+                           "sumo_command_eval": res.command,
+                           # For the realism figures (queues and throughput per approach).
+                           "signal_cycles": {lane_ids[k]: c
+                                             for k, c in res.signal_cycles.items()}})
 
 
 PROTOCOL = TrajectoryProtocol(

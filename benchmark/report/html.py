@@ -24,6 +24,7 @@ from urllib.parse import quote
 import jinja2
 import pandas as pd
 
+from benchmark import realism
 from benchmark.metric_registry import get_metric
 from benchmark.protocols import protocols
 from benchmark.report.common import (
@@ -233,6 +234,18 @@ class FigureView:
 
 
 @dataclass(frozen=True)
+class RealismTable:
+    """One distance of the realism metrics on a task page: a column per feature.
+
+    ``rows`` are ``(label, cells)``; the expert's row is labelled as the noise floor.
+    """
+
+    title: str
+    metrics: tuple[MetricHeader, ...]
+    rows: tuple[tuple[str, tuple[HtmlCell, ...]], ...]
+
+
+@dataclass(frozen=True)
 class TaskView:
     task_id: str
     slug: str
@@ -260,6 +273,7 @@ class TaskView:
     vmax_legend: str
     onestep_metrics: tuple[MetricHeader, ...] = ()
     onestep_rows: tuple[tuple[str, tuple[HtmlCell, ...]], ...] = ()
+    realism_tables: tuple[RealismTable, ...] = ()
 
 
 #: The one-step diagnostic's columns on a task page: overall, then by state class
@@ -280,6 +294,40 @@ def _onestep_table(task_id: str, methods: Sequence[str],
     if not rows:
         return (), ()
     return tuple(_metric_header(x) for x in ONESTEP_METRICS), rows
+
+
+#: The realism tables of a task page: (title, distance, with the composite score first).
+REALISM_TABLES: tuple[tuple[str, str, bool], ...] = (
+    ("Wasserstein-1 distance to the expert (in each feature's unit), and the composite",
+     "w1", True),
+    ("Kolmogorov-Smirnov statistic against the expert (0..1)", "ks", False),
+)
+
+#: Label suffix of the expert's row in the realism tables: the expert re-run under the
+#: evaluation seed against its demonstrations (recorded under the demonstration seed) is the
+#: distance between two expert runs that differ only in a seed.
+NOISE_FLOOR = " (noise floor)"
+
+
+def _realism_tables(task_id: str, methods: Sequence[str],
+                    stats: Mapping[tuple[str, str, str], Stat], methods_meta: Meta,
+                    ) -> tuple[RealismTable, ...]:
+    """The realism metrics of every method that has them (trajectory runs), one table per
+    distance; best ranked method marked per column as in the main table."""
+    out = []
+    for title, dist, with_score in REALISM_TABLES:
+        names = ([realism.SCORE] if with_score else []) + [
+            realism.metric_name(dist, f.name) for f in realism.FEATURES]
+        shown = [m for m in methods if any((task_id, m, x) in stats for x in names)]
+        if not shown:
+            continue
+        best = {x: _best_methods(stats, task_id, x, shown, methods_meta) for x in names}
+        rows = tuple(
+            (m + (NOISE_FLOOR if (methods_meta.get(m) or {}).get("role") == "expert" else ""),
+             tuple(_html_cell(stats.get((task_id, m, x)), x, m in best[x]) for x in names))
+            for m in shown)
+        out.append(RealismTable(title, tuple(_metric_header(x) for x in names), rows))
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -573,6 +621,7 @@ def _build_task_view(
         vmax_legend=_vmax_legend(vmax_metric) if below_vmax else "",
         onestep_metrics=onestep_metrics,
         onestep_rows=onestep_rows,
+        realism_tables=_realism_tables(task_id, methods, stats, methods_meta),
     )
 
 

@@ -19,7 +19,7 @@ import pytest
 
 from benchmark import figures as F
 from benchmark.demos import Demonstrations
-from benchmark.env.core import N_FEATURES, feature_index
+from benchmark.env.core import FAR, N_FEATURES, feature_index
 from benchmark.metrics import rmse_over_time
 
 HORIZON = 60.0
@@ -68,12 +68,18 @@ def synthetic_trajectory(speed_factor: float = 1.0, seed: int = 0) -> dict[str, 
 def save_demos(folder: Path) -> Path:
     tr = synthetic_trajectory()
     k = len(tr["t"])
+    # One lane (the one-hot's single column), 500 m long, no leaders: the realism figures
+    # read the lane length and the gap from the observation.
+    obs = np.zeros((k, 1 + N_FEATURES), dtype=np.float32)
+    obs[:, 0] = 1.0
+    obs[:, feature_index("lane_length", 1)] = 500.0
+    obs[:, feature_index("gap", 1)] = FAR
     demos = Demonstrations(
         t=tr["t"], vehicle=tr["vehicle"], lane=tr["lane"], position=tr["position"],
-        speed=tr["speed"], obs=np.zeros((k, 12), dtype=np.float32), action=tr["speed"].copy(),
+        speed=tr["speed"], obs=obs, action=tr["speed"].copy(),
         terminal=np.zeros(k, dtype=bool), truncated=np.zeros(k, dtype=bool),
         meta={"vehicle_ids": [f"flow_{i}" for i in range(N_VEHICLES)], "horizon": HORIZON,
-              "step_length": 1.0, "obs_dim": 12},
+              "step_length": 1.0, "obs_dim": 1 + N_FEATURES, "lane_ids": ["e_0"]},
     )
     return demos.save(folder)
 
@@ -85,7 +91,8 @@ def make_run(root: Path, method: str, rep: int, demos: Path, *, speed_factor: fl
     (folder / "artifacts").mkdir(parents=True)
     manifest = {"run_id": f"smoke/t/{method}/rep{rep}", "method": method, "rep": rep,
                 "status": "finished", "resolved_profile": {"horizon": HORIZON},
-                "task": {"step_length": 1.0}, "demonstrations": {"source": str(demos)}}
+                "task": {"step_length": 1.0}, "demonstrations": {"source": str(demos)},
+                "signal_cycles": {}}
     (folder / "manifest.json").write_text(json.dumps(manifest))
     np.savez_compressed(folder / "trajectory.npz",
                         **synthetic_trajectory(speed_factor, seed=rep + 1))
@@ -203,8 +210,8 @@ def test_svg_has_no_date(rendered: tuple[Path, F.TaskFigures]) -> None:
 
 def test_task_figures_from_stored_runs(rendered: tuple[Path, F.TaskFigures]) -> None:
     folder, made = rendered
-    assert [f.key for f in made.figures] == ["position_time", "rmse_time", "calibration",
-                                             "training"]
+    assert [f.key for f in made.figures] == ["position_time", "rmse_time", "realism_ecdf",
+                                             "fundamental_diagram", "calibration", "training"]
     assert made.notes == ()
     assert sorted(p.name for p in folder.iterdir()) == sorted(
         [f.path for f in made.figures] + ["reward_truth_vl0.svg", "reward_truth_vl11.svg",

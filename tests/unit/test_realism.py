@@ -199,3 +199,31 @@ def test_toy_log_reads_as_its_demonstrations() -> None:
     for k in log:
         np.testing.assert_array_equal(log[k], expert[k], err_msg=k)
     assert (log["gap"] < FAR).any() and sim.signal_cycles()  # leaders and a signal were seen
+
+
+def test_fundamental_diagram_by_edies_definitions() -> None:
+    # One vehicle on a 100 m lane for the whole 10 s window at 5 m/s: k = 10 s / (100 m x 10 s)
+    # = 10 veh/km and q = 50 m / (100 m x 10 s) = 180 veh/h (= k x 18 km/h); a second lane
+    # nobody drove on and a lane of unknown length give no point.
+    n = 10
+    traj = {"t": np.arange(1.0, n + 1), "vehicle": np.zeros(n, dtype=np.int32),
+            "speed": np.full(n, 5.0), "lane": np.zeros(n, dtype=np.int32)}
+    traj_unknown = {k: np.r_[v, v] for k, v in traj.items()}
+    traj_unknown["lane"][n:] = 2
+    traj_unknown["vehicle"][n:] = 1
+    lengths = np.array([100.0, 50.0, np.nan])
+    k, q = realism.fundamental_diagram(traj_unknown, lengths=lengths, horizon=10.0,
+                                       step_length=1.0, window=10.0)
+    np.testing.assert_allclose(k, [10.0])
+    np.testing.assert_allclose(q, [180.0])
+    # Two 5 s windows: the same point twice.
+    k, q = realism.fundamental_diagram(traj, lengths=lengths, horizon=10.0, step_length=1.0,
+                                       window=5.0)
+    np.testing.assert_allclose(k, [10.0, 10.0])
+    np.testing.assert_allclose(q, [180.0, 180.0])
+
+
+def test_lane_lengths_from_observations() -> None:
+    obs = np.array([[0.0, 120.0], [0.0, 80.0], [0.0, 120.0]])
+    out = realism.lane_lengths(obs, np.array([0, 2, 0]), 3, 1)
+    assert out[0] == 120.0 and np.isnan(out[1]) and out[2] == 80.0

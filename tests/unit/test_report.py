@@ -747,6 +747,32 @@ def test_reward_protocol_pages_say_why_vehicle_steps_are_missing(tmp_path: Path)
     assert "100 veh-steps/s" in trajectory  # 1000 vehicle-steps over 10 s of wall time
 
 
+def test_realism_tables_show_the_expert_row_as_the_noise_floor(tmp_path: Path) -> None:
+    """Trajectory pages get one realism table per distance; the expert's row (role "expert")
+    is labelled as the noise floor, and the best ranked method is marked per column."""
+    agg = agg_frame([
+        ("hz1-trajectory", "BC", "rmse_position", 1, 12.0, 0.0, 12.0, 12.0),
+        ("hz1-trajectory", "BC", "realism_score", 1, 1.75, 0.0, 1.75, 1.75),
+        ("hz1-trajectory", "BC", "realism_w1_speed", 1, 2.5, 0.0, 2.5, 2.5),
+        ("hz1-trajectory", "BC", "realism_ks_speed", 1, 0.625, 0.0, 0.625, 0.625),
+        ("hz1-trajectory", "PS-AIRL", "realism_score", 1, 0.875, 0.0, 0.875, 0.875),
+        ("hz1-trajectory", "Expert", "realism_score", 1, 0.0625, 0.0, 0.0625, 0.0625),
+        ("hz1-trajectory", "Expert", "realism_ks_speed", 1, 0.03125, 0.0, 0.03125, 0.03125),
+        ("hz1-reward", "BC", "mean_reward", 1, -0.3, 0.0, -0.3, -0.3),
+    ])
+    meta = {**METHODS_META, "Expert": {**METHODS_META["Expert"], "role": "expert"}}
+    files = render(tmp_path, agg=agg, methods_meta=meta)
+    page = files["tasks/hz1-trajectory.html"].decode()
+    assert '<h3 id="realism">Distributional realism</h3>' in page
+    assert page.count("<strong>Wasserstein-1 distance to the expert") == 1
+    assert page.count("<strong>Kolmogorov-Smirnov statistic against the expert") == 1
+    assert '<td data-value="Expert (noise floor)">Expert (noise floor)</td>' in page
+    # PS-AIRL beats BC on the composite; the expert is a reference row, never marked best.
+    assert '<strong class="best">0.88</strong>' in page
+    assert 'data-value="0.0625"' in page and 'class="num best" data-value="0.0625"' not in page
+    assert 'id="realism"' not in files["tasks/hz1-reward.html"].decode()
+
+
 def test_comparison_tables(tmp_path: Path) -> None:
     files = render(tmp_path)
     tex = files["paper_vs_ours_table1.tex"].decode()
