@@ -227,3 +227,16 @@ def test_lane_lengths_from_observations() -> None:
     obs = np.array([[0.0, 120.0], [0.0, 80.0], [0.0, 120.0]])
     out = realism.lane_lengths(obs, np.array([0, 2, 0]), 3, 1)
     assert out[0] == 120.0 and np.isnan(out[1]) and out[2] == 80.0
+
+
+def test_readme_states_the_composite_scales_and_weights() -> None:
+    """The README's table of realism features is the code's: same features, scales, weights."""
+    from helpers import REPO
+
+    text = (REPO / "README.md").read_text()
+    for f in FEATURES:
+        row = next((ln for ln in text.splitlines() if ln.startswith(f"| `{f.name}` |")), None)
+        assert row is not None, f"README has no row for realism feature {f.name!r}"
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        scale = f"{f.scale:g} {f.unit}".strip()
+        assert cells[2] == scale and cells[3] == f"{f.weight:g}", (row, scale, f.weight)
