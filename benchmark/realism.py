@@ -87,7 +87,7 @@ FEATURES: tuple[Feature, ...] = (
             "per vehicle and three consecutive steps: acceleration change / step length"),
     Feature("queue", "Queue", "veh", 1.0, 1.0,
             "per signalised approach (incoming edge) and step: vehicles on it at speed "
-            "< 0.1 m/s"),
+            "< 0.1 m/s (one waiting inside the junction counts on the lane it came from)"),
     Feature("throughput", "Throughput", "veh/cycle", 1.0, 1.0,
             "per signalised approach and signal cycle: vehicles that left the approach"),
 )
@@ -278,8 +278,9 @@ def features(traj: dict[str, np.ndarray], *, horizon: float, step_length: float,
         # Throughput: a vehicle leaves an approach when its next row is off that edge (a
         # vehicle inside the junction still reports the lane it came from). Counted in
         # whole cycles from t = 0; a horizon shorter than a cycle gives one short window.
-        left = np.r_[(app[:-1] >= 0) & cont[1:] & (app[1:] != app[:-1]), False]
-        t_left = c["t"][np.r_[False, left[:-1]]] if n else np.zeros(0)
+        left = np.zeros(n, dtype=bool)  # row i is the vehicle's last on its approach
+        left[:-1] = (app[:-1] >= 0) & cont[1:] & (app[1:] != app[:-1])
+        t_left = c["t"][np.roll(left, 1)]  # the time of the row after it (left[-1] is False)
         a_left = app[left]
         samples = []
         for k in range(n_app):

@@ -240,3 +240,12 @@ def test_readme_states_the_composite_scales_and_weights() -> None:
         cells = [c.strip() for c in row.strip("|").split("|")]
         scale = f"{f.scale:g} {f.unit}".strip()
         assert cells[2] == scale and cells[3] == f"{f.weight:g}", (row, scale, f.weight)
+
+
+def test_a_run_with_no_vehicles_cannot_be_judged() -> None:
+    empty = {k: v[:0] for k, v in _traj().items()}
+    out = realism_metrics(_traj(), empty, horizon=6.0, step_length=1.0, lane_ids=LANES,
+                          signal_cycles={0: 3.0, 1: 3.0})
+    # Queue and throughput are still measured (zeros on the approach); the rest has no sample.
+    assert np.isnan(out["realism_w1_speed"]) and np.isnan(out["realism_score"])
+    assert out["realism_w1_queue"] == pytest.approx(0.5)  # expert: three 1s in six steps
