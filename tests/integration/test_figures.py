@@ -240,6 +240,20 @@ def test_missing_demonstrations_are_a_note_not_an_error(
         made.notes[0] and "python -m benchmark demos t" in made.notes[0]
 
 
+def test_runs_without_a_signal_plan_get_the_other_realism_panels_and_a_note(
+        stored: tuple[Path, list[F.StoredRun]], tmp_path: Path) -> None:
+    """Runs stored before the manifest recorded ``signal_cycles`` still get the realism
+    figures; only queues and throughput need the plan, and the note says so."""
+    _, runs = stored
+    old = [F.StoredRun(r.method, r.rep, r.folder,
+                       {k: v for k, v in r.manifest.items() if k != "signal_cycles"})
+           for r in runs]
+    made = F.task_figures("t", "trajectory", old, tmp_path, method_order=ORDER)
+    assert "realism_ecdf" in [f.key for f in made.figures]
+    assert made.notes == ("Queue and throughput distributions omitted: these runs predate "
+                          "the signal plan in the manifest (rerun them to draw them).",)
+
+
 def test_reward_recovery_tasks_get_the_ground_truth(tmp_path: Path) -> None:
     made = F.task_figures("r", "reward-recovery", [], tmp_path)
     assert [f.path for f in made.figures] == ["reward_truth_vl0.svg", "reward_truth_vl11.svg",
