@@ -417,7 +417,8 @@ def test_the_task(task: Task) -> None:
     assert task.step_length == pytest.approx(0.1)
     assert [task.profile(p).horizon for p in ("smoke", "ci", "paper")] == [10, 60, 1800]
     assert [task.horizon_steps(p) for p in ("smoke", "ci", "paper")] == [100, 600, 18000]
-    assert [task.profile(p).seeds for p in ("smoke", "ci", "paper")] == [1, 2, 3]
+    # The paper profile's 9 seeds (tasks.yaml): the fewest that can decide a table's claims.
+    assert [task.profile(p).seeds for p in ("smoke", "ci", "paper")] == [1, 2, 9]
     default_la = load_tasks().get("la/trajectory-v0")
     assert default_la.expert == "idm" and default_la.step_length == 1.0
 
