@@ -211,6 +211,23 @@ DATASETS: dict[str, DatasetSpec] = {
             "(file via LEARNSIM_NGSIM_CSV)",
             "NGSIM Lankershim (U.S. DOT) on the PressLight-era LA 1x4 net",
         ),
+        # Two more scenarios of the HZ release, for the generalization protocol (issue #26;
+        # not in the paper): the same roadnet as HZ-1..3 (byte-identical), new demand.
+        DatasetSpec(
+            "hz-bctyc08", "", "hz-bctyc08", "roadnet.json", "flow.json",
+            {"roadnet.json": _HZ_ROADNET,
+             "flow.json": "f0f661400a069b93035008b9f0d7a49c9b1294bbf0d986a1b1ccba296dcbc4be"},
+            "Hangzhou bc-tyc (HZ-1's site) 08:00-09:00, one signalised 4-way intersection, "
+            "1 h, 2231 vehicles",
+            _HZ_SOURCE,
+        ),
+        DatasetSpec(
+            "hz-qcyn07", "", "hz-qcyn07", "roadnet.json", "flow.json",
+            {"roadnet.json": _HZ_ROADNET,
+             "flow.json": "28ba4e55bb80ac9e34ad35c80044c5a6c294d9b2c696529bfe1cbff3664136bc"},
+            "Hangzhou qc-yn 07:00-08:00, one signalised 4-way intersection, 1 h, 1289 vehicles",
+            _HZ_SOURCE,
+        ),
         DatasetSpec(
             "tiny", "", "tiny", "roadnet.json", "flow.json",
             {"roadnet.json": "63315acb4b8ec030f5a78f6a746804d629d27b73dd881c82d2a393852c4d90e5",
