@@ -22,6 +22,10 @@
 #                                 true reward the learned policy reaches (paper Table 2).
 #               dynamics-transfer as reward-recovery, but scored after switching to
 #                                 `transfer_dynamics` (paper Table 3).
+#               generalization    fit on `dataset`, scored as trajectory on `test_dataset`
+#                                 (beyond the paper; benchmark/protocols/generalization.py).
+#   test_dataset generalization only: the dataset evaluated on (validated as `dataset`;
+#               another one). hz-bctyc08 and hz-qcyn07 are the two extra Hangzhou scenarios.
 #   expert      idm | idm-hetero | krauss-sanity | reward-optimal (the reward protocols, and
 #               only they, use reward-optimal).
 #   step_length simulated seconds per step.
@@ -426,3 +430,45 @@ tasks:
       smoke: {horizon: 30, sim_steps: 150}
       ci:    {horizon: 120, sim_steps: 1200, wall_time: 25}
       paper: {horizon: 240, sim_steps: 60000, wall_time: 3600}
+
+  # ---- Generalization (issue #26, beyond the paper): fit on HZ-1, evaluate elsewhere ----
+  # All Hangzhou 1x1 roadnets are byte-identical: hz -> hz tests new demand and sites,
+  # hz -> gd a new network. ci caps: the 15-minute ceiling-track budget (test_tasks.py) had
+  # 280 s left for 4 tasks x 2 seeds, hence 30 s (HZ) and 50 s (gd) instead of 45 / 70;
+  # learners that need longer at ci are timeouts unless --wall-time-scale widens the caps.
+  hz1/generalization-bctyc08-v1:
+    dataset: hz1
+    test_dataset: hz-bctyc08
+    protocol: generalization
+    expert: idm
+    description: "Fit on HZ-1 (bc-tyc 07:00), evaluate on bc-tyc 08:00 (same site, an hour later, 20 % more vehicles); ceiling control."
+    profiles:
+      ci: {horizon: 300, sim_steps: 3000, wall_time: 30}
+
+  hz1/generalization-qcyn07-v1:
+    dataset: hz1
+    test_dataset: hz-qcyn07
+    protocol: generalization
+    expert: idm
+    description: "Fit on HZ-1 (bc-tyc 07:00), evaluate on qc-yn 07:00 (another site, same hour); ceiling control."
+    profiles:
+      ci: {horizon: 300, sim_steps: 3000, wall_time: 30}
+
+  hz1/generalization-hz3-v1:
+    dataset: hz1
+    test_dataset: hz3
+    protocol: generalization
+    expert: idm
+    description: "Fit on HZ-1 (bc-tyc 07:00), evaluate on HZ-3 (kn-hz 07:00, less than half the vehicles); ceiling control."
+    profiles:
+      ci: {horizon: 300, sim_steps: 3000, wall_time: 30}
+
+  hz1/generalization-gd-v1:
+    dataset: hz1
+    test_dataset: gd
+    protocol: generalization
+    expert: idm
+    description: "Fit on HZ-1 (one intersection, 16 lanes), evaluate on GD 4x4 (16 signals, another network); ceiling control."
+    profiles:  # gd is ~5x HZ per step: the gd trajectory tasks' 200 s horizons
+      smoke: {horizon: 30, sim_steps: 150}
+      ci: {horizon: 200, sim_steps: 2000, wall_time: 50}

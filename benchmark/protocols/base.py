@@ -59,6 +59,8 @@ class ProtocolRun:
         scenario: The built scenario.
         run_dir: The run's (temporary) folder: protocol outputs beside ``metrics.parquet``
             (``trajectory.npz``); artifacts go to ``ctx.workdir``.
+        seeds: Every derived seed of the run (``demo``, ``train``, ``eval`` and those the
+            protocol adds, :meth:`Protocol.extra_seeds`).
     """
 
     task: Task
@@ -69,6 +71,7 @@ class ProtocolRun:
     eval_seed: int
     scenario: Scenario
     run_dir: Path
+    seeds: dict[str, int] = field(default_factory=dict)
 
 
 @dataclass
@@ -102,6 +105,7 @@ class Protocol:
         const_vmax_badge: Flag learned methods that do not beat Const-Vmax (what a safety
             layer gives a policy for free) on its tasks.
         uses_transfer_dynamics: Its tasks state ``transfer_dynamics`` (others may not).
+        uses_test_dataset: Its tasks state ``test_dataset`` (others may not).
         same_methods_as: Methods that take part in this (existing) protocol take part in
             this one too, so a new protocol needs no edit of the plugins (empty: only the
             methods that name this protocol in their ``protocols``).
@@ -121,6 +125,7 @@ class Protocol:
     table: PaperTable | None = None
     const_vmax_badge: bool = False
     uses_transfer_dynamics: bool = False
+    uses_test_dataset: bool = False
     same_methods_as: str = ""
     metrics: tuple[MetricSpec, ...] = ()
     figures: tuple[str, ...] = ()
@@ -137,6 +142,17 @@ class Protocol:
     def evaluate(self, run: ProtocolRun) -> Evaluation:
         """Score a fitted method (the harness's one path from a policy to numbers)."""
         raise NotImplementedError
+
+    def extra_seeds(self, base_seed: int, task: Task) -> dict[str, int]:
+        """Seeds a run of ``task`` needs beyond ``demo``, ``train`` and ``eval`` (derived,
+        never per method); the planner adds them to the run's seeds (and so to its
+        configuration hash). Default: none, so other protocols' hashes are unchanged."""
+        return {}
+
+    def prepare(self, task: Task, profile: Profile, seeds: dict[str, int]) -> None:
+        """Build what every run of ``task`` shares beyond its scenario and demonstrations
+        (once per task, before the runs; e.g. another scenario's demonstrations). Default:
+        nothing."""
 
     def module_file(self) -> Path:
         """The file that defines this protocol."""

@@ -199,6 +199,8 @@ def plan(registry: Any, plugins: dict[str, Any], *, profile: str, tasks: list[st
                     "demo": derive_seed(registry.base_seed, PURPOSE_DEMO, task.id, 0),
                     "train": derive_seed(registry.base_seed, PURPOSE_TRAIN, task.id, rep),
                     "eval": derive_seed(registry.base_seed, PURPOSE_EVAL, task.id, rep),
+                    # e.g. generalization: the test dataset's demonstrations
+                    **get_protocol(task.protocol).extra_seeds(registry.base_seed, task),
                 }
                 h = config_hash(task, profile, cls.name, info.file_hash, params, rep, seeds)
                 rdir = run_dir_for(results, profile, task.id, cls.name, rep)

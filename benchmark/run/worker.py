@@ -421,7 +421,8 @@ def _run(spec: RunSpec, tmp: Path, manifest: dict[str, Any], diag: Any,
     pol = method.policy()
     t1 = time.perf_counter()
     evaluation = get_protocol(task.protocol).evaluate(
-        ProtocolRun(task, prof, method, pol, ctx, spec.seeds["eval"], scenario, tmp))
+        ProtocolRun(task, prof, method, pol, ctx, spec.seeds["eval"], scenario, tmp,
+                    dict(spec.seeds)))
     by_label = evaluation.rows
     eval_info = {"eval_time": time.perf_counter() - t1, "sim_steps_eval": evaluation.sim_steps,
                  **evaluation.info}
@@ -445,13 +446,16 @@ def _run(spec: RunSpec, tmp: Path, manifest: dict[str, Any], diag: Any,
 
 def prepare_task(tasks_path: str, task_id: str, profile: str, demo_seed: int) -> str:
     """Build a task's shared data (runs in a worker process): the scenario, the expert
-    demonstrations at the profile's horizon and, for reward protocols, the learned expert.
+    demonstrations at the profile's horizon, for reward protocols the learned expert, and
+    what the protocol shares across runs (:meth:`~benchmark.protocols.base.Protocol.prepare`;
+    generalization: the test dataset's demonstrations).
 
     Returns:
         "" on success, else the error (the runs will hit it again and record it).
     """
     try:
-        task = load_tasks(tasks_path).get(task_id)
+        registry = load_tasks(tasks_path)
+        task = registry.get(task_id)
         prof = task.profile(profile)
         scenario = build(task.dataset)
         expert = expert_for(task)
@@ -467,6 +471,9 @@ def prepare_task(tasks_path: str, task_id: str, profile: str, demo_seed: int) ->
             torch.set_num_threads(1)
         expert.demonstrations(task, prof.horizon, demo_seed, scenario=scenario)
         expert.policy(task, prof.horizon, demo_seed, scenario=scenario)
+        protocol = get_protocol(task.protocol)
+        protocol.prepare(task, prof, {"demo": demo_seed,
+                                      **protocol.extra_seeds(registry.base_seed, task)})
         return ""
     except BaseException as exc:  # the runs record it with their own context
         return f"{type(exc).__name__}: {exc}"

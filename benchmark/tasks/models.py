@@ -389,6 +389,10 @@ class Task(BaseModel):
         dynamics: Dynamics of demonstrations, training and (except for dynamics-transfer)
             evaluation.
         transfer_dynamics: Dynamics evaluated under for ``dynamics-transfer``; None otherwise.
+        test_dataset: The dataset a ``generalization`` task is evaluated on (the method
+            fits on ``dataset``'s demonstrations and is scored against the expert's on this
+            one); None for every other protocol. Validated as ``dataset`` is, and must differ
+            from it.
         metrics: Reported metrics.
         profiles: Exactly the profiles in :data:`PROFILES`. Treat as read-only.
     """
@@ -405,6 +409,7 @@ class Task(BaseModel):
     step_length: float = Field(gt=0)
     dynamics: Dynamics
     transfer_dynamics: Dynamics | None = None
+    test_dataset: DatasetName | None = None
     metrics: MetricsSpec
     profiles: dict[ProfileName, Profile]
 
@@ -445,6 +450,17 @@ class Task(BaseModel):
                 f"this task's protocol is {self.protocol!r}; remove it (or set it to null)",
                 "transfer_dynamics",
             )
+        if not protocol.uses_test_dataset and self.test_dataset is not None:
+            _fail(
+                f"only allowed for protocol "
+                f"{_quote_alternatives(tuple(n for n, x in protocols().items() if x.uses_test_dataset))}, "
+                f"this task's protocol is {self.protocol!r}; remove it (or set it to null)",
+                "test_dataset",
+            )
+        if self.test_dataset is not None and self.test_dataset == self.dataset:
+            _fail(f"test dataset {self.test_dataset!r} is the training dataset; a "
+                  "generalization task is evaluated on another one (the trajectory protocol "
+                  "evaluates on the training dataset)", "test_dataset")
         missing = [p for p in PROFILES if p not in self.profiles]
         if missing:
             _fail(
@@ -523,10 +539,15 @@ class Task(BaseModel):
 
         Canonical: ``model_dump(mode="json")`` with sorted keys and no whitespace, so the
         hash depends on the values only (``2`` and ``2.0`` in the YAML give the same hash,
-        as do different key orders). Every field counts, the description included.
+        as do different key orders). Every field counts, the description included; a
+        ``test_dataset`` that is not set is left out, so the tasks that predate the field
+        keep their hashes (and their stored runs).
         """
+        data = self.model_dump(mode="json")
+        if data.get("test_dataset") is None:
+            data.pop("test_dataset", None)
         blob = json.dumps(
-            self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"),
+            data, sort_keys=True, separators=(",", ":"),
             ensure_ascii=True, allow_nan=False,
         )
         return hashlib.sha256(blob.encode("ascii")).hexdigest()

@@ -63,7 +63,8 @@ def extended(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Iterator[Path]:
 
 
 def test_builtin_registries() -> None:
-    assert protocol_names() == ["trajectory", "reward-recovery", "dynamics-transfer"]
+    assert protocol_names() == ["trajectory", "reward-recovery", "dynamics-transfer",
+                              "generalization"]
     assert {"idm", "idm-hetero", "krauss-sanity", "reward-optimal", "ngsim"} <= set(
         experts_mod.expert_names())
     assert get_protocol("dynamics-transfer").uses_transfer_dynamics

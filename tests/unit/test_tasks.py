@@ -123,6 +123,15 @@ SANITY_TASKS_V1 = {
 }
 
 
+# Generalization (issue #26, beyond the paper): fit on HZ-1, evaluate on the test dataset.
+GENERALIZATION_TASKS = {
+    "hz1/generalization-bctyc08-v1": "hz-bctyc08",
+    "hz1/generalization-qcyn07-v1": "hz-qcyn07",
+    "hz1/generalization-hz3-v1": "hz3",
+    "hz1/generalization-gd-v1": "gd",
+}
+
+
 @pytest.fixture(scope="module")
 def registry() -> TaskRegistry:
     return load_tasks()
@@ -220,9 +229,15 @@ def test_real_file_sanity_tasks(any_registry: TaskRegistry) -> None:
         assert task.protocol == protocol
         assert task.paper is None
         assert task.control == ("ceiling" if task_id.endswith("-v1") else "direct")
+    for task_id, test_dataset in GENERALIZATION_TASKS.items():
+        task = registry.get(task_id)
+        assert (task.protocol, task.dataset, task.test_dataset) == (
+            "generalization", "hz1", test_dataset)
+        assert (task.expert, task.control, task.paper) == ("idm", "ceiling", None)
     # Exactly these tasks are shipped; a user's own tasks are not (and do not count here).
     assert {t.id for t in registry.shipped()} == (
-        set(PAPER_TASKS) | set(SANITY_TASKS) | set(PAPER_TASKS_V1) | set(SANITY_TASKS_V1))
+        set(PAPER_TASKS) | set(SANITY_TASKS) | set(PAPER_TASKS_V1) | set(SANITY_TASKS_V1)
+        | set(GENERALIZATION_TASKS))
     assert registry.shipped() == list(load_tasks())
 
 
@@ -399,7 +414,7 @@ def test_unknown_protocol(in_tmp: Path) -> None:
     assert str(err) == (
         "tasks.yaml:16: tasks.hz1/trajectory-v0.protocol: unknown protocol 'trajectroy'; "
         "did you mean 'trajectory'? "
-        "Valid protocols: trajectory, reward-recovery, dynamics-transfer"
+        "Valid protocols: trajectory, reward-recovery, dynamics-transfer, generalization"
     )
 
 
@@ -511,6 +526,56 @@ def test_transfer_dynamics_required_for_dynamics_transfer(in_tmp: Path) -> None:
         "tasks.yaml:22: tasks.hz1/dynamics-transfer-v0.transfer_dynamics: required for "
         "protocol 'dynamics-transfer': the dynamics evaluated under, e.g. "
         "{accel: 5.0, decel: 5.0}"
+    )
+
+
+def _generalization(test_dataset: str) -> str:
+    """MINIMAL with its trajectory task turned into a generalization task (line 19:
+    ``test_dataset``)."""
+    text = edit("    protocol: trajectory\n", "    protocol: generalization\n")
+    return edit('    description: "HZ-1 trajectory."\n',
+                f'    description: "HZ-1 trajectory."\n    test_dataset: {test_dataset}\n',
+                text)
+
+
+def test_generalization_test_dataset(in_tmp: Path) -> None:
+    task = load_text(_generalization("hz3")).get("hz1/trajectory-v0")
+    assert (task.dataset, task.test_dataset) == ("hz1", "hz3")
+
+
+def test_generalization_unknown_test_dataset(in_tmp: Path) -> None:
+    err = error_of(_generalization("hz4"))
+    assert str(err) == (
+        "tasks.yaml:19: tasks.hz1/trajectory-v0.test_dataset: unknown dataset 'hz4'; "
+        "did you mean 'hz3', 'hz2' or 'hz1'? "
+        f"Valid datasets: {', '.join(known_datasets())}"
+    )
+
+
+def test_generalization_test_dataset_must_differ(in_tmp: Path) -> None:
+    err = error_of(_generalization("hz1"))
+    assert str(err) == (
+        "tasks.yaml:19: tasks.hz1/trajectory-v0.test_dataset: test dataset 'hz1' is the "
+        "training dataset; a generalization task is evaluated on another one (the trajectory "
+        "protocol evaluates on the training dataset)"
+    )
+
+
+def test_generalization_needs_test_dataset(in_tmp: Path) -> None:
+    err = error_of(edit("    protocol: trajectory\n", "    protocol: generalization\n"))
+    assert str(err) == (
+        "tasks.yaml:14: tasks.hz1/trajectory-v0.test_dataset: required for protocol "
+        "'generalization': the dataset the fitted method is evaluated on, e.g. hz3"
+    )
+
+
+def test_test_dataset_forbidden_outside_generalization(in_tmp: Path) -> None:
+    err = error_of(edit('    description: "HZ-1 trajectory."\n',
+                        '    description: "HZ-1 trajectory."\n    test_dataset: hz3\n'))
+    assert str(err) == (
+        "tasks.yaml:19: tasks.hz1/trajectory-v0.test_dataset: only allowed for "
+        "protocol 'generalization', this task's protocol is 'trajectory'; remove it "
+        "(or set it to null)"
     )
 
 
