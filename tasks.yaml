@@ -433,9 +433,10 @@ tasks:
 
   # ---- Generalization (issue #26, beyond the paper): fit on HZ-1, evaluate elsewhere ----
   # All Hangzhou 1x1 roadnets are byte-identical: hz -> hz tests new demand and sites,
-  # hz -> gd a new network. ci caps: the 15-minute ceiling-track budget (test_tasks.py) had
-  # 280 s left for 4 tasks x 2 seeds, hence 30 s (HZ) and 50 s (gd) instead of 45 / 70;
-  # learners that need longer at ci are timeouts unless --wall-time-scale widens the caps.
+  # hz -> gd a new network. ci: the 15-minute ceiling-track budget (test_tasks.py) had
+  # 280 s left for 4 tasks x 2 seeds, hence caps of 30 s (HZ) and 50 s (gd) instead of
+  # 45 / 70, and 200 s horizons with 2000 training steps so that the learners' fits fit
+  # them; on a busy machine pass --wall-time-scale.
   hz1/generalization-bctyc08-v1:
     dataset: hz1
     test_dataset: hz-bctyc08
@@ -443,7 +444,7 @@ tasks:
     expert: idm
     description: "Fit on HZ-1 (bc-tyc 07:00), evaluate on bc-tyc 08:00 (same site, an hour later, 20 % more vehicles); ceiling control."
     profiles:
-      ci: {horizon: 300, sim_steps: 3000, wall_time: 30}
+      ci: {horizon: 200, sim_steps: 2000, wall_time: 30}
 
   hz1/generalization-qcyn07-v1:
     dataset: hz1
@@ -452,7 +453,7 @@ tasks:
     expert: idm
     description: "Fit on HZ-1 (bc-tyc 07:00), evaluate on qc-yn 07:00 (another site, same hour); ceiling control."
     profiles:
-      ci: {horizon: 300, sim_steps: 3000, wall_time: 30}
+      ci: {horizon: 200, sim_steps: 2000, wall_time: 30}
 
   hz1/generalization-hz3-v1:
     dataset: hz1
@@ -461,7 +462,7 @@ tasks:
     expert: idm
     description: "Fit on HZ-1 (bc-tyc 07:00), evaluate on HZ-3 (kn-hz 07:00, less than half the vehicles); ceiling control."
     profiles:
-      ci: {horizon: 300, sim_steps: 3000, wall_time: 30}
+      ci: {horizon: 200, sim_steps: 2000, wall_time: 30}
 
   hz1/generalization-gd-v1:
     dataset: hz1

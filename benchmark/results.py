@@ -183,6 +183,7 @@ def report(results: Path, out_dir: Path, *, profile: str, registry: Any, plugins
             "available": not why, "unavailable_reason": why,
             "paper_table": t.paper.table if t.paper else None,
             "control": t.control,
+            "test_dataset": t.test_dataset,
         }
     # Manifests are read once more for what collect() does not keep: the evaluation time
     # (vehicle-steps per second are evaluation vehicle-steps over it) and, for the figures,

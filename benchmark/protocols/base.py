@@ -102,6 +102,9 @@ class Protocol:
         expert_kind: The kind of expert its tasks need (:data:`~benchmark.experts.base.EXPERT_KINDS`).
         expert_note: Why that kind, for the error a task with another expert gets.
         table: The paper table it fills, or None.
+        results_table: A results table beyond the paper's (LaTeX and the site's index):
+            rows are methods, a column group per task of the protocol (every one, no
+            paper column), one sub-column per metric; its ``number`` is 0. None: none.
         const_vmax_badge: Flag learned methods that do not beat Const-Vmax (what a safety
             layer gives a policy for free) on its tasks.
         uses_transfer_dynamics: Its tasks state ``transfer_dynamics`` (others may not).
@@ -123,6 +126,7 @@ class Protocol:
     expert_kind: str
     expert_note: str = ""
     table: PaperTable | None = None
+    results_table: PaperTable | None = None
     const_vmax_badge: bool = False
     uses_transfer_dynamics: bool = False
     uses_test_dataset: bool = False

@@ -58,7 +58,7 @@ from benchmark.env.core import N_FEATURES
 from benchmark.env.make import build
 from benchmark.evaluate import evaluate_trajectory
 from benchmark.experts import expert_for, get_expert
-from benchmark.protocols.base import Evaluation, Protocol, ProtocolRun
+from benchmark.protocols.base import Evaluation, PaperTable, Protocol, ProtocolRun
 from benchmark.seeding import PURPOSE_DEMO, derive_seed
 from benchmark.tasks import Profile, Task
 
@@ -233,6 +233,13 @@ PROTOCOL = GeneralizationProtocol(
              "network): position/speed RMSE and realism against the expert there."),
     expert_kind="imitation",
     expert_note="it imitates a driver's trajectories",
+    results_table=PaperTable(
+        0, "generalization.tex", "tab:learnsim-generalization",
+        ("rmse_position", "rmse_speed", "realism_score"), True,
+        "Generalization (beyond the paper): each method is fitted on the first dataset's "
+        "expert demonstrations only and scored against the same expert on the second "
+        "(position and speed RMSE, and the distributional realism score).",
+    ),
     const_vmax_badge=True,
     uses_test_dataset=True,
     same_methods_as="trajectory",

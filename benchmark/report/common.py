@@ -102,6 +102,7 @@ _LATEX_SPECIALS: dict[str, str] = {
     # A blank line inside \caption{} or a table cell is a LaTeX error; a newline is a space.
     "\n": " ",
     "\r": " ",
+    "→": r"$\rightarrow$",  # train -> test in generalization titles
 }
 _LATEX_TRANS = str.maketrans(_LATEX_SPECIALS)
 
@@ -273,20 +274,29 @@ def control_rank(control: str) -> int:
     return CONTROL_ORDER.index(control) if control in CONTROL_ORDER else len(CONTROL_ORDER)
 
 
-def task_sort_key(tasks_meta: Meta, task_id: str) -> tuple[int, int, tuple[int, str], str]:
-    """Control order (ceiling first), protocol order, the paper's dataset order, the id."""
+def task_sort_key(tasks_meta: Meta,
+                  task_id: str) -> tuple[int, int, tuple[int, str], tuple[int, str], str]:
+    """Control order (ceiling first), protocol order, the paper's dataset order, that of
+    the test dataset (generalization; the same for every other task), the id."""
     meta = tasks_meta.get(task_id, {})
     protocol = str(meta.get("protocol", ""))
     order = protocol_order()
     p_rank = order.index(protocol) if protocol in order else len(order)
     return (control_rank(task_control(tasks_meta, task_id)), p_rank,
-            dataset_rank(str(meta.get("dataset", ""))), task_id)
+            dataset_rank(str(meta.get("dataset", ""))),
+            dataset_rank(str(meta.get("test_dataset") or "")), task_id)
 
 
 def task_title(tasks_meta: Meta, task_id: str) -> str:
-    """Human title of a task: its dataset's paper name, else the dataset, else the id."""
+    """Human title of a task: its dataset's paper name, else the dataset, else the id; a
+    task with a test dataset (generalization) is ``"<train> → <test>"``."""
     meta = tasks_meta.get(task_id, {})
-    return str(meta.get("paper_name") or meta.get("dataset") or task_id)
+    title = str(meta.get("paper_name") or meta.get("dataset") or task_id)
+    test = meta.get("test_dataset")
+    if test:
+        ds = DATASETS.get(str(test))
+        title += f" → {(ds.paper_name if ds is not None else '') or test}"
+    return title
 
 
 def task_available(tasks_meta: Meta, task_id: str) -> bool:

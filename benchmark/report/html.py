@@ -386,6 +386,38 @@ class RunRow:
 
 
 @dataclass(frozen=True)
+class SummaryGroup:
+    """A column group of a :class:`SummaryTable`: one task, linking to its page."""
+
+    title: str
+    task_id: str
+    href: str
+
+
+@dataclass(frozen=True)
+class SummaryRow:
+    method: str
+    method_href: str
+    reference: bool
+    tuned: bool
+    cells: tuple[HtmlCell, ...]
+
+
+@dataclass(frozen=True)
+class SummaryTable:
+    """A results table beyond the paper's (:attr:`~benchmark.protocols.base.Protocol.results_table`)
+    for one control: rows are methods, a column group per task, a sub-column per metric."""
+
+    slug: str
+    title: str
+    lead: str
+    groups: tuple[SummaryGroup, ...]
+    metrics: tuple[MetricHeader, ...]
+    rows: tuple[SummaryRow, ...]
+    not_applicable: tuple[str, ...]
+
+
+@dataclass(frozen=True)
 class SiteView:
     """Everything a page template needs; one instance per render.
 
@@ -407,6 +439,7 @@ class SiteView:
     direct_comparisons: tuple[ComparisonTable, ...]
     runs: tuple[RunRow, ...]
     vmax_badge: str = CONST_VMAX_BADGE
+    summaries: tuple[SummaryTable, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -694,6 +727,54 @@ def _build_group(
     )
 
 
+def _build_summaries(
+    stats: Mapping[tuple[str, str, str], Stat],
+    methods: Sequence[str],
+    methods_meta: Meta,
+    tasks_meta: Meta,
+    hrefs: Mapping[str, str],
+    method_slugs: Mapping[str, str],
+) -> tuple[SummaryTable, ...]:
+    """The results tables beyond the paper, per protocol that declares one and control,
+    each from the available tasks of that protocol and control that have data (the same
+    tasks and best-value rule as its LaTeX twin, :func:`benchmark.report.latex._build_tex_table`)."""
+    out: list[SummaryTable] = []
+    for proto in protocols().values():
+        spec = proto.results_table
+        if spec is None:
+            continue
+        mine = [t for t, m in tasks_meta.items() if m.get("protocol") == proto.name
+                and task_available(tasks_meta, t)]
+        for control in sorted({task_control(tasks_meta, t) for t in mine},
+                              key=lambda c: (control_rank(c), c)):
+            tasks = sorted((t for t in mine if task_control(tasks_meta, t) == control),
+                           key=lambda t: task_sort_key(tasks_meta, t))
+            shown = [m for m in methods
+                     if any((t, m, x) in stats for t in tasks for x in spec.metrics)]
+            if not shown:
+                continue
+            best = {(t, x): _best_methods(stats, t, x, shown, methods_meta)
+                    for t in tasks for x in spec.metrics}
+            rows = tuple(
+                SummaryRow(m, f"#{method_slugs[m]}" if m in method_slugs else "",
+                           is_reference(methods_meta, m), is_tuned(methods_meta, m),
+                           tuple(_html_cell(stats.get((t, m, x)), x, m in best[(t, x)])
+                                 for t in tasks for x in spec.metrics))
+                for m in shown)
+            title = CONTROL_TITLES.get(control, f"{control} control")
+            out.append(SummaryTable(
+                slug=f"summary-{slugify(proto.name)}-{slugify(control)}",
+                title=f"{proto.title}: {title}",
+                lead=spec.lead,
+                groups=tuple(SummaryGroup(task_title(tasks_meta, t), t, hrefs.get(t, ""))
+                             for t in tasks),
+                metrics=tuple(_metric_header(x) for x in spec.metrics),
+                rows=rows,
+                not_applicable=tuple(_not_applicable(methods_meta, proto.name, shown)),
+            ))
+    return tuple(out)
+
+
 def _site_tasks(stats: Mapping[tuple[str, str, str], Stat], runs: pd.DataFrame,
                 tasks_meta: Meta) -> list[str]:
     return sorted(
@@ -767,6 +848,8 @@ def _build_site(
         comparisons=comparisons,
         direct_comparisons=direct,
         runs=run_rows,
+        summaries=_build_summaries(stats, methods, methods_meta, tasks_meta, hrefs,
+                                   method_slugs),
     )
 
 

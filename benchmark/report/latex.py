@@ -50,6 +50,8 @@ class LatexTableSpec:
         wide: Use ``table*`` (spanning both columns of a two-column paper), as the paper's
             Table 1 does.
         lead: First sentence of the caption (plain text; escaped by the template).
+        number: The paper's table number; 0 for a results table beyond the paper, whose
+            column groups are every task of the protocol.
     """
 
     protocol: str
@@ -75,10 +77,14 @@ class LatexTableSpec:
 
 def latex_tables() -> tuple[LatexTableSpec, ...]:
     """The paper tables, in output order: one per protocol that declares one
-    (:attr:`benchmark.protocols.base.Protocol.table`), by table number."""
+    (:attr:`benchmark.protocols.base.Protocol.table`), by table number; then the results
+    tables beyond the paper (:attr:`~benchmark.protocols.base.Protocol.results_table`,
+    number 0: every task of the protocol), in protocol order."""
     specs = [LatexTableSpec(p.name, t.filename, t.label, t.metrics, t.wide, t.lead, t.number)
              for p in protocols().values() if (t := p.table) is not None]
-    return tuple(sorted(specs, key=lambda s: s.number))
+    extra = [LatexTableSpec(p.name, t.filename, t.label, t.metrics, t.wide, t.lead, 0)
+             for p in protocols().values() if (t := p.results_table) is not None]
+    return tuple(sorted(specs, key=lambda s: s.number)) + tuple(extra)
 
 
 # --------------------------------------------------------------------------------------------
@@ -191,7 +197,7 @@ def _build_tex_table(
     table_no = spec.number
     proto_tasks = sorted(
         (t for t, m in tasks_meta.items() if m.get("protocol") == spec.protocol
-         and m.get("paper_table", table_no) == table_no
+         and (table_no == 0 or m.get("paper_table", table_no) == table_no)
          and task_control(tasks_meta, t) == control),
         key=lambda t: task_sort_key(tasks_meta, t),
     )

@@ -12,6 +12,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 from benchmark.metric_registry import get_metric
+from benchmark.protocols import get_protocol
 from benchmark.report.common import (
     Meta,
     Stat,
@@ -27,12 +28,20 @@ def _not_applicable(methods_meta: Meta, protocol: str, shown: Iterable[str]) -> 
     """Methods that declare ``protocols`` without ``protocol`` and have no row shown.
 
     A method whose metadata has no ``protocols`` key is assumed to apply everywhere, and a
-    method with results is shown even if it declares otherwise: data is never hidden.
+    method with results is shown even if it declares otherwise: data is never hidden. A
+    registered protocol decides by its own rule (``same_methods_as``:
+    :meth:`benchmark.protocols.base.Protocol.admits`).
     """
     shown_set = set(shown)
+    def admits(declared: tuple[str, ...]) -> bool:
+        try:
+            return get_protocol(protocol).admits(declared)
+        except KeyError:  # results of a protocol no longer registered: its name alone
+            return protocol in declared
+
     out = [
         m for m, meta in methods_meta.items()
-        if "protocols" in meta and protocol not in (meta.get("protocols") or [])
+        if "protocols" in meta and not admits(tuple(meta.get("protocols") or ()))
         and m not in shown_set
     ]
     return order_methods(out, methods_meta)
