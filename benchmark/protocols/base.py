@@ -59,6 +59,8 @@ class ProtocolRun:
         scenario: The built scenario.
         run_dir: The run's (temporary) folder: protocol outputs beside ``metrics.parquet``
             (``trajectory.npz``); artifacts go to ``ctx.workdir``.
+        seeds: Every derived seed of the run (``demo``, ``train``, ``eval`` and those the
+            protocol adds, :meth:`Protocol.extra_seeds`).
     """
 
     task: Task
@@ -69,6 +71,7 @@ class ProtocolRun:
     eval_seed: int
     scenario: Scenario
     run_dir: Path
+    seeds: dict[str, int] = field(default_factory=dict)
 
 
 @dataclass
@@ -99,9 +102,13 @@ class Protocol:
         expert_kind: The kind of expert its tasks need (:data:`~benchmark.experts.base.EXPERT_KINDS`).
         expert_note: Why that kind, for the error a task with another expert gets.
         table: The paper table it fills, or None.
+        results_table: A results table beyond the paper's (LaTeX and the site's index):
+            rows are methods, a column group per task of the protocol (every one, no
+            paper column), one sub-column per metric; its ``number`` is 0. None: none.
         const_vmax_badge: Flag learned methods that do not beat Const-Vmax (what a safety
             layer gives a policy for free) on its tasks.
         uses_transfer_dynamics: Its tasks state ``transfer_dynamics`` (others may not).
+        uses_test_dataset: Its tasks state ``test_dataset`` (others may not).
         same_methods_as: Methods that take part in this (existing) protocol take part in
             this one too, so a new protocol needs no edit of the plugins (empty: only the
             methods that name this protocol in their ``protocols``).
@@ -119,8 +126,10 @@ class Protocol:
     expert_kind: str
     expert_note: str = ""
     table: PaperTable | None = None
+    results_table: PaperTable | None = None
     const_vmax_badge: bool = False
     uses_transfer_dynamics: bool = False
+    uses_test_dataset: bool = False
     same_methods_as: str = ""
     metrics: tuple[MetricSpec, ...] = ()
     figures: tuple[str, ...] = ()
@@ -137,6 +146,17 @@ class Protocol:
     def evaluate(self, run: ProtocolRun) -> Evaluation:
         """Score a fitted method (the harness's one path from a policy to numbers)."""
         raise NotImplementedError
+
+    def extra_seeds(self, base_seed: int, task: Task) -> dict[str, int]:
+        """Seeds a run of ``task`` needs beyond ``demo``, ``train`` and ``eval`` (derived,
+        never per method); the planner adds them to the run's seeds (and so to its
+        configuration hash). Default: none, so other protocols' hashes are unchanged."""
+        return {}
+
+    def prepare(self, task: Task, profile: Profile, seeds: dict[str, int]) -> None:
+        """Build what every run of ``task`` shares beyond its scenario and demonstrations
+        (once per task, before the runs; e.g. another scenario's demonstrations). Default:
+        nothing."""
 
     def module_file(self) -> Path:
         """The file that defines this protocol."""
