@@ -411,6 +411,15 @@ def cmd_run(args: argparse.Namespace) -> int:
                 clock.observe(spec.run_id, *note)
         status()
 
+    run_dirs = {pr.spec.run_id: Path(pr.spec.run_dir) for pr in to_do}
+
+    def refresh() -> None:
+        # Plain output has no ticks: read the running runs' notes when a line is printed.
+        for rid in list(clock.started):
+            note = read_progress(run_dirs[rid]) if rid in run_dirs else None
+            if note is not None:
+                clock.observe(rid, *note)
+
     def say(line: str) -> None:
         if prog:
             prog.console.print(line)
@@ -451,6 +460,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             if rid in clock.estimates:
                 clock.finish(rid, st == "finished")
             status()
+            if not prog:
+                refresh()
             say(line if prog else f"{line}\n    [{clock.line()}]")
             if prog:
                 prog.advance(tid)

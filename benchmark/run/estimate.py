@@ -241,11 +241,20 @@ class SweepClock:
         """``3 finished, 1 running, 0 failed, 11 left, 12 min elapsed, ETA ~40 min``."""
         n_left = sum(r not in self.done and r not in self.started for r in self.estimates)
         eta = self.eta()
+        # Runs the ETA cannot count: no basis in the stored manifests and no pace yet.
+        blind = sum(1 for r, est in self.estimates.items()
+                    if r not in self.done and est is None and not self._paced(r))
         return (f"{len(self.done) - self.failed} finished, {len(self.started)} running, "
                 f"{self.failed} failed, {n_left} left, "
                 f"{fmt_seconds(self._time() - self.t0)} elapsed"
                 + ("" if eta is None else f", ETA ~{fmt_seconds(eta)}")
+                + ("" if eta is None or not blind else f" (+{blind} without an estimate)")
                 + "".join(f"; {self._doing(rid)}" for rid in self.started))
+
+    def _paced(self, run_id: str) -> bool:
+        """Whether a running run's own pace counts in the ETA (2 % of its fit reported)."""
+        stage, frac = self.notes.get(run_id, ("", None))
+        return stage == "fit" and frac is not None and frac >= 0.02
 
     def _doing(self, run_id: str) -> str:
         """``PS-AIRL hz3/trajectory-v1 rep0: fit 42%`` (run ids are profile/task/method/repK)."""

@@ -85,7 +85,9 @@ def test_sweep_clock_counts_and_estimates_what_is_left() -> None:
     assert clock.eta() == (300 + 300 + 1200) / 2  # half of each running estimate spent
     clock.finish("a", ok=True)
     clock.finish("b", ok=False)
-    assert clock.line() == "1 finished, 0 running, 1 failed, 2 left, 5 min elapsed, ETA ~10 min"
+    # "c" has no basis: the ETA cannot count it, and says so.
+    assert clock.line() == ("1 finished, 0 running, 1 failed, 2 left, 5 min elapsed, ETA ~10 min "
+                            "(+1 without an estimate)")
     clock.finish("d", ok=True)
     assert clock.eta() is None  # only "c" is left, and it has no basis
 
