@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
 import shutil
 import subprocess
@@ -37,7 +36,7 @@ from typing import Any
 
 from benchmark import sumo as _sumo
 from benchmark.datasets import DatasetSpec, sha256_file
-from benchmark.scenario import Scenario
+from benchmark.scenario import Scenario, publish_build
 
 #: Bump when a native build's output changes; part of its cache key.
 NATIVE_VERSION = "1"
@@ -170,13 +169,7 @@ def build_native(spec: DatasetSpec, *, cache: Path, force: bool = False) -> Scen
             "additional_files": additional,
             "sources": {name: sha256_file(spec.path / name) for name in spec.file_names()},
         }
-        (tmp / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
-        if folder.exists():
-            shutil.rmtree(folder)
-        try:
-            os.replace(tmp, folder)
-        except OSError:
-            shutil.rmtree(tmp, ignore_errors=True)  # another process built it first
+        publish_build(tmp, folder, summary)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

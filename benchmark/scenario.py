@@ -104,18 +104,24 @@ def build_from_files(name: str, roadnet: Path, flow: Path, *, cache: Path | None
     try:
         summary = convert(roadnet, flow, tmp)
         summary["cache_key"] = key
-        (tmp / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
-        if folder.exists():
-            shutil.rmtree(folder)
-        try:
-            os.replace(tmp, folder)
-        except OSError:
-            # Another process finished the same build first: theirs is identical, keep it.
-            shutil.rmtree(tmp, ignore_errors=True)
+        publish_build(tmp, folder, summary)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return Scenario(name, folder, key, json.loads(done.read_text()))
+
+
+def publish_build(tmp: Path, folder: Path, summary: dict[str, Any]) -> None:
+    """Finish a scenario build made in ``tmp``: write its ``summary.json`` (the marker of a
+    complete build) and rename it into ``folder``, replacing an older build there."""
+    (tmp / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
+    if folder.exists():
+        shutil.rmtree(folder)
+    try:
+        os.replace(tmp, folder)
+    except OSError:
+        # Another process finished the same build first: theirs is identical, keep it.
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 # ---------------------------------------------------------------------------------------------
