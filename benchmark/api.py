@@ -254,6 +254,9 @@ class Method:
     #: paper's setting gives, e.g. a queryable expert): shown in its own group below the
     #: paper's methods and never marked best among them (issue #20).
     tuned: ClassVar[bool] = False
+    #: A reference row that measures a noise floor (two equally valid expert runs), labelled
+    #: so in the realism tables as the Expert row is (e.g. ``Expert-population``).
+    noise_floor: ClassVar[bool] = False
     #: Params overrides applied for the smoke profile (tests must run in seconds).
     smoke: ClassVar[dict[str, Any]] = {}
     #: Params overrides per profile name (e.g. ``{"ci": {"epochs": 20}}``); applied after

@@ -107,12 +107,13 @@ class PluginInfo:
         if self.cls is None:
             return {"description": f"unavailable: {self.error}", "cite": "", "notes": "",
                     "params": {}, "reference": False, "tuned": False, "protocols": [],
-                    "role": "method",
+                    "role": "method", "noise_floor": False,
                     "order": 100, "color": ""}
         return {"description": self.cls.description, "cite": self.cls.cite,
                 "notes": self.cls.notes, "reference": self.cls.reference,
                 "tuned": self.cls.tuned,
-                "listed": self.cls.listed, "role": self.cls.role, "order": self.cls.order,
+                "listed": self.cls.listed, "role": self.cls.role,
+                "noise_floor": self.cls.noise_floor, "order": self.cls.order,
                 "color": self.cls.color,
                 "protocols": list(self.cls.protocols),
                 "params": dataclasses.asdict(self.cls.Params())}

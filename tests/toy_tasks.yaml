@@ -43,3 +43,22 @@ tasks:
     protocol: trajectory
     expert: krauss-sanity
     description: "Toy chain (test double, no SUMO), trajectory imitation of a known Krauss."
+
+  # A heterogeneous expert: where the plugins that need one (Expert-population) show that
+  # they keep the contract (tests/contract/test_contract.py picks the first task a plugin
+  # supports).
+  toy/idm-hetero-v0:
+    control: direct
+    dataset: toy
+    protocol: trajectory
+    expert: idm-hetero
+    description: "Toy chain (test double, no SUMO), trajectory imitation of a heterogeneous IDM."
+
+  # The same on SUMO's tiny scenario, for the contract's SUMO twin: a test task, not a
+  # benchmark one (tasks.yaml has no tiny hetero task; nothing here enters a sweep).
+  tiny/idm-hetero-v0:
+    control: direct
+    dataset: tiny
+    protocol: trajectory
+    expert: idm-hetero
+    description: "Tiny SUMO scenario, trajectory imitation of a heterogeneous IDM (test only)."

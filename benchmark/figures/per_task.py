@@ -37,6 +37,7 @@ from benchmark.figures.plots import (
     read_calibration_curve,
     read_diagnostics,
     realism_ecdf_figure,
+    realism_hist_figure,
     reward_heatmap,
     rmse_time_figure,
     save_svg,
@@ -202,6 +203,14 @@ def _realism_figures(task_id: str, demos: Demonstrations, expert: dict[str, np.n
         "sample is): the expert demonstrations (red) and one evaluation run per method "
         f"({reps}). The Expert row's curve (dotted) is the expert under another seed: the "
         "noise floor. A curve to the right means larger values.",
+    ))
+    figs.append(_save(
+        realism_hist_figure(ex, runs, panels, f"{task_id}: histograms against the expert"),
+        folder, "realism_hist.svg", "realism_hist", "Histograms against the expert",
+        "Density histogram of each realism feature over the same bins (benchmark.realism): "
+        "the expert demonstrations (filled) and one evaluation run per method as an outline "
+        f"({reps}); the ECDFs above show shifts and tails, these the modes (stops, creeping, "
+        "cruising).",
     ))
     n_lanes = len(lane_ids)
     if demos.obs.shape[1] != n_lanes + N_FEATURES:

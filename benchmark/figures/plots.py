@@ -646,6 +646,63 @@ def realism_ecdf_figure(expert: Mapping[str, np.ndarray],
     return fig
 
 
+#: Bins of a realism histogram (over the same clipped range as the ECDF's x axis).
+HIST_BINS = 30
+
+
+def realism_hist_figure(expert: Mapping[str, np.ndarray],
+                        runs: Mapping[str, Mapping[str, np.ndarray]],
+                        features: Sequence[tuple[str, str]], title: str) -> Figure:
+    """Histogram (density) of each realism feature: the expert's filled, every method's as
+    an outline over the same bins, one panel per feature.
+
+    The ECDF figure (:func:`realism_ecdf_figure`) shows shifts and tails; this one shows
+    modes, which is where a learned simulator often goes wrong (a policy that never stops
+    has no mass at speed 0, one that creeps has it at 0.5 m/s). Same arguments as
+    :func:`realism_ecdf_figure`; values outside the 0.5-99.5 percentile range of all samples
+    pooled are left out of the bins (each panel's title says how many of the expert's).
+    """
+    cols = 3
+    rows = max(math.ceil(len(features) / cols), 1)
+    with style():
+        fig = new_figure(10.0, 2.6 * rows + 0.6)
+        axes = fig.subplots(rows, cols, squeeze=False).reshape(-1)
+        for ax, (name, label) in zip(axes, features, strict=False):
+            ex = np.asarray(expert.get(name, np.zeros(0)), dtype=float)
+            samples = {m: np.asarray(f.get(name, np.zeros(0)), dtype=float) for m, f in runs.items()}
+            pooled = np.concatenate([ex, *[s for s in samples.values() if len(s)]])
+            ax.set_xlabel(label)
+            if len(ex) == 0 or len(pooled) == 0:
+                ax.text(0.5, 0.5, "no expert sample", ha="center", va="center",
+                        transform=ax.transAxes)
+                continue
+            lo, hi = np.percentile(pooled, [0.5, 99.5])
+            if hi <= lo:
+                lo, hi = lo - 0.5, hi + 0.5
+            bins = np.linspace(lo, hi, HIST_BINS + 1)
+            outside = int(np.sum((ex < lo) | (ex > hi)))
+            ax.hist(ex, bins=bins, density=True, color=EXPERT_COLOR, alpha=0.3,
+                    label="Expert (demonstrations)")
+            for m, s in samples.items():
+                inside = s[(s >= lo) & (s <= hi)]
+                if len(inside):
+                    ax.hist(inside, bins=bins, density=True, histtype="step",
+                            color=method_color(m), label=m,
+                            linestyle=":" if m == "Expert" else "-")
+            if outside:
+                ax.set_title(f"{outside} expert values off range", fontsize="small")
+        for ax in axes[len(features):]:
+            ax.set_visible(False)
+        for ax in axes[::cols]:
+            ax.set_ylabel("density")
+        handles, labels = axes[0].get_legend_handles_labels()
+        if handles:
+            fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 5),
+                       frameon=False)
+        fig.suptitle(title)
+    return fig
+
+
 def fundamental_diagram_figure(expert: tuple[np.ndarray, np.ndarray],
                                runs: Mapping[str, tuple[np.ndarray, np.ndarray]],
                                title: str) -> Figure:

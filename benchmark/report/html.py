@@ -309,6 +309,11 @@ REALISM_TABLES: tuple[tuple[str, str, bool], ...] = (
 NOISE_FLOOR = " (noise floor)"
 
 
+def _is_noise_floor(meta: Mapping[str, Any]) -> bool:
+    """The expert's row, or a reference row that measures a floor (``Method.noise_floor``)."""
+    return meta.get("role") == "expert" or bool(meta.get("noise_floor"))
+
+
 def _realism_tables(task_id: str, methods: Sequence[str],
                     stats: Mapping[tuple[str, str, str], Stat], methods_meta: Meta,
                     ) -> tuple[RealismTable, ...]:
@@ -323,7 +328,7 @@ def _realism_tables(task_id: str, methods: Sequence[str],
             continue
         best = {x: _best_methods(stats, task_id, x, shown, methods_meta) for x in names}
         rows = tuple(
-            (m + (NOISE_FLOOR if (methods_meta.get(m) or {}).get("role") == "expert" else ""),
+            (m + (NOISE_FLOOR if _is_noise_floor(methods_meta.get(m) or {}) else ""),
              tuple(_html_cell(stats.get((task_id, m, x)), x, m in best[x]) for x in names))
             for m in shown)
         out.append(RealismTable(title, tuple(_metric_header(x) for x in names), rows))

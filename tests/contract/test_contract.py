@@ -58,9 +58,11 @@ from benchmark.tasks import load_tasks
 TASK = "tiny/trajectory-v0"
 #: The toy simulation's tasks (a test double of the SUMO environment; not in tasks.yaml).
 #: Where the smoke-run checks run: ``toy`` (no SUMO) and ``tiny`` (SUMO): (task id, tasks file).
-CONTRACT_TASKS: dict[str, tuple[str, Path | None]] = {
-    "toy": ("toy/trajectory-v0", TOY_TASKS),
-    "tiny": (TASK, None),
+#: A plugin that declines the first task (``Method.unsupported``, e.g. one that needs a
+#: heterogeneous expert) is checked on the next one it supports; one that supports none fails.
+CONTRACT_TASKS: dict[str, tuple[tuple[str, Path | None], ...]] = {
+    "toy": (("toy/trajectory-v0", TOY_TASKS), ("toy/idm-hetero-v0", TOY_TASKS)),
+    "tiny": ((TASK, None), ("tiny/idm-hetero-v0", TOY_TASKS)),
 }
 #: ``where`` parameter of the smoke-run checks; only the SUMO task needs SUMO.
 ON_TASK = [pytest.param("toy", id="toy"),
@@ -88,11 +90,15 @@ def _spec(name: str, results: Path, where: str = "tiny") -> RunSpec:
     info = _available(name)
     if "trajectory" not in info.cls.protocols:
         pytest.skip(f"{name} does not take part in the trajectory protocol")
-    task_id, tasks_path = CONTRACT_TASKS[where]
-    runs, skipped = plan(load_tasks(tasks_path), PLUGINS, profile=PROFILE, tasks=[task_id],
-                         methods=[name], results=results)
-    assert len(runs) == 1, (runs, skipped)
-    return runs[0].spec
+    declined = []
+    for task_id, tasks_path in CONTRACT_TASKS[where]:
+        runs, skipped = plan(load_tasks(tasks_path), PLUGINS, profile=PROFILE,
+                             tasks=[task_id], methods=[name], results=results)
+        if runs:
+            assert len(runs) == 1, (runs, skipped)
+            return runs[0].spec
+        declined += skipped
+    raise AssertionError(f"{name} declines every contract task of {where!r}: {declined}")
 
 
 def _metric_frame(run_dir: Path) -> pd.DataFrame:
@@ -351,7 +357,8 @@ def _fit(name: str, workdir: Path, where: str = "tiny") -> tuple[Any, Any, Any]:
 
     info = _available(name)
     spec = _spec(name, workdir / "results", where)
-    task_id, tasks_path = CONTRACT_TASKS[where]
+    task_id = spec.task_id
+    tasks_path = next(path for tid, path in CONTRACT_TASKS[where] if tid == task_id)
     task = load_tasks(tasks_path).get(task_id)
     prof = task.profile(PROFILE)
     scenario = build(task.dataset)
@@ -464,7 +471,7 @@ def test_adding_a_method_is_one_new_file(tmp_path: Path, where: str) -> None:
     assert "Test-Headway" not in PLUGINS  # nothing outside the folder knows about it
 
     # The default sweep (no --methods) includes it, and the runner runs and evaluates it.
-    task_id, tasks_path = CONTRACT_TASKS[where]
+    task_id, tasks_path = CONTRACT_TASKS[where][0]
     runs, skipped = plan(load_tasks(tasks_path), plugins, profile=PROFILE, tasks=[task_id],
                          methods=None, results=tmp_path / "results")
     assert [r.spec.method for r in runs] == ["Test-Headway"] and not skipped

@@ -208,10 +208,19 @@ def test_svg_has_no_date(rendered: tuple[Path, F.TaskFigures]) -> None:
 # --------------------------------------------------------------------------------------------
 
 
+def by_key_caption(made: F.TaskFigures, key: str) -> str:
+    return next(f.title + " " + f.caption for f in made.figures if f.key == key)
+
+
 def test_task_figures_from_stored_runs(rendered: tuple[Path, F.TaskFigures]) -> None:
     folder, made = rendered
     assert [f.key for f in made.figures] == ["position_time", "rmse_time", "realism_ecdf",
-                                             "fundamental_diagram", "calibration", "training"]
+                                             "realism_hist", "fundamental_diagram",
+                                             "calibration", "training"]
+    # The histograms draw the expert's sample and one outline per method.
+    hist = (folder / "realism_hist.svg").read_text()
+    assert "Histograms against the expert" in by_key_caption(made, "realism_hist") and \
+        len(hist) > 1000
     assert made.notes == ()
     assert sorted(p.name for p in folder.iterdir()) == sorted(
         [f.path for f in made.figures] + ["reward_truth_vl0.svg", "reward_truth_vl11.svg",
