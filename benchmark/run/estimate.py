@@ -2,10 +2,10 @@
 the manifests of runs already stored (``run --dry-run`` prints it).
 
 The model is the simplest one the stored manifests support, stated so a reader can check it:
-a run's wall time is proportional to the simulation it drives, its simulator steps (the
-profile's training budget ``sim_steps`` plus the evaluation horizon) times the traffic load
-of its scenario (vehicles departing per simulated second within the horizon, read from the
-dataset's flow file). For each planned run the estimate is, by the first basis that exists:
+a run's wall time is proportional to the simulation it drives: the profile's training budget
+``sim_steps`` times the traffic load of the task's dataset (vehicles departing per simulated
+second within the horizon, read from the dataset's flow file), plus the evaluation horizon's
+steps times the load of the dataset evaluated on (``test_dataset`` where a task has one). For each planned run the estimate is, by the first basis that exists:
 
 1. ``measured`` -- the median wall time of stored runs of the same method, task and profile;
 2. ``scaled`` -- the median over stored runs of the same method (same protocol and profile
@@ -97,9 +97,15 @@ def work(task: Any, profile: str) -> float:
     """Simulator steps x load of a run of ``task`` at ``profile`` (0 if the load is
     unknown, e.g. the toy simulation or a recorded NGSIM flow)."""
     prof = task.profile(profile)
-    steps = prof.sim_steps + prof.horizon / task.step_length
-    load = departures(task.dataset, float(prof.horizon)) / float(prof.horizon)
-    return steps * load
+    horizon = float(prof.horizon)
+
+    def load(dataset: str) -> float:
+        return departures(dataset, horizon) / horizon
+
+    # Training simulates the task's dataset; the evaluation drives the test dataset where a
+    # task has one (the generalization protocol: trained on hz1, scored on gd's flow).
+    test = getattr(task, "test_dataset", None) or task.dataset
+    return prof.sim_steps * load(task.dataset) + horizon / task.step_length * load(test)
 
 
 def history(roots: Iterable[Path], registry: Any) -> list[_Past]:

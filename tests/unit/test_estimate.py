@@ -47,6 +47,18 @@ def test_measured_beats_scaled_and_scaling_follows_steps_times_load() -> None:
                     past) == Estimate(None, "no basis")
 
 
+def test_a_generalization_run_is_priced_by_its_training_and_its_test_flows() -> None:
+    # Trained on hz1 (sim_steps at hz1's load), evaluated on gd (the horizon at gd's load).
+    task = REG.get("hz1/generalization-gd-v1")
+    prof = task.profile("ci")
+    h = float(prof.horizon)
+    want = (prof.sim_steps * departures("hz1", h) / h
+            + h / task.step_length * departures("gd", h) / h)
+    assert work(task, "ci") == pytest.approx(want)
+    # gd's flow is heavier than hz1's: the gd test costs more than an hz1 -> hz3 one.
+    assert work(task, "ci") > work(REG.get("hz1/generalization-hz3-v1"), "ci")
+
+
 def test_summary_packs_runs_onto_slots() -> None:
     ests = [Estimate(3600.0, "x"), Estimate(1800.0, "x"), Estimate(1800.0, "x"),
             Estimate(None, "no basis")]
