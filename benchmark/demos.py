@@ -137,8 +137,15 @@ class Demonstrations:
 
     # -- storage ---------------------------------------------------------------------------------
 
-    def save(self, folder: Path) -> Path:
-        """Write atomically into ``folder`` (manifest.json + arrays.npz); return the folder."""
+    def save(self, folder: Path, *, replace: bool = True) -> Path:
+        """Write atomically into ``folder`` (manifest.json + arrays.npz); return the folder.
+
+        Args:
+            folder: Where to write.
+            replace: Replace a set already there (an export). False for a cache folder keyed
+                by everything that makes the set: a set another process published there
+                first is the same one, and is kept rather than deleted under its readers.
+        """
         folder = Path(folder)
         folder.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}-", dir=folder.parent))
@@ -149,9 +156,18 @@ class Demonstrations:
             meta["rows"] = self.n_rows
             meta["arrays_sha256"] = _sha_file(tmp / "arrays.npz")
             (tmp / "manifest.json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+            if not replace and (folder / "manifest.json").is_file():
+                # Another process (a parallel worker or test) published this set first.
+                shutil.rmtree(tmp, ignore_errors=True)
+                return folder
             if folder.exists():
                 shutil.rmtree(folder)
-            os.replace(tmp, folder)
+            try:
+                os.replace(tmp, folder)
+            except OSError:
+                if replace or not (folder / "manifest.json").is_file():
+                    raise
+                shutil.rmtree(tmp, ignore_errors=True)  # published meanwhile: keep theirs
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise

@@ -1,15 +1,21 @@
 """The CI regression run: the ``ci`` profile, compared with committed reference results.
 
-    python -m benchmark.regression            # run (resumable) and compare
-    python -m benchmark.regression --update   # accept the current results as the reference
+    python -m benchmark.regression                         # every ci task, run and compare
+    python -m benchmark.regression --tasks 'tiny/*' --reps 1   # what .ci/run checks
+    python -m benchmark.regression --update                # accept the results as the reference
 
-What it compares: for every task and method of the run, the mean over seeds of each of the
-task's primary metrics and of ``collisions`` and ``red_light_violations``, against
-``tests/reference/ci.csv``. Tolerance: a value may be worse than the reference by at most
-``rtol`` x |reference| + ``atol`` (defaults 2 % and 1e-6; the runs are deterministic on one
-machine, the slack absorbs floating-point differences between library builds). Worse beyond
-that is a regression (exit 1). Better beyond it, a new cell, or a cell that vanished is
-reported and does not fail; accept it with ``--update``. Failed runs are regressions.
+What it compares: for every run (task, method, repetition) of the sweep, each of the task's
+primary metrics and ``collisions`` and ``red_light_violations``, against
+``tests/reference/ci.csv``, which holds one value per run and metric. Per run, not a mean over
+seeds: a mean can hide two changes that cancel, and a check of a subset (``--tasks``,
+``--methods``, ``--reps``) compares exactly the reference values of the runs it made; the
+reference's other runs are out of its scope and only counted. Tolerance: a value may be worse
+than the reference by at most ``rtol`` x |reference| + ``atol`` (defaults 2 % and 1e-6; the
+runs are deterministic on one machine, the slack absorbs floating-point differences between
+library builds). Worse beyond that is a regression (exit 1). Better beyond it, a new value,
+or a value of an in-scope run that vanished is reported and does not fail; accept it with
+``--update`` (which rewrites the reference values of the runs in scope and keeps the rest).
+Failed runs are regressions.
 
 Slower is not worse: the runs are deterministic and their correctness budgets count work
 (simulator steps), so a run that hit its wall-time cap is reported as SLOWER, apart from the
@@ -22,12 +28,14 @@ getting tight shows before it fails.
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import sys
 import time
 from pathlib import Path
 
 import pandas as pd
 
+from benchmark.atomicio import atomic_write
 from benchmark.cli import main as cli
 from benchmark.metric_registry import get_metric
 from benchmark.results import collect
@@ -37,47 +45,90 @@ REFERENCE = Path(__file__).resolve().parent.parent / "tests" / "reference" / "ci
 EXTRA_METRICS = ("collisions", "red_light_violations")
 
 
+#: The reference file's columns: one value per run and metric (the row label ``method`` is
+#: the table's: a dynamics-transfer run has rows for the method and its ``(D)`` retraining).
+COLUMNS = ["run_id", "task_id", "method", "rep", "metric", "value"]
+
+
 def summarise(results: Path, registry, profile: str = "ci") -> pd.DataFrame:
-    """Per task, method and compared metric: mean over seeds and number of seeds."""
+    """Per finished run and compared metric, its value (:data:`COLUMNS`)."""
     rows, _ = collect(results, profile)
     keep = []
     for t in registry.tasks.values():
         names = list(t.metrics.primary) + [m for m in EXTRA_METRICS if m not in t.metrics.primary]
         keep += [(t.id, m) for m in names]
     if rows.empty:
-        return pd.DataFrame(columns=["task_id", "method", "metric", "mean", "n"])
+        return pd.DataFrame(columns=COLUMNS)
     rows = rows[[(a, b) in set(keep) for a, b in zip(rows["task_id"], rows["metric"], strict=True)]]
-    out = (rows.groupby(["task_id", "method", "metric"], as_index=False)["value"]
-           .agg(mean="mean", n="count"))
-    return out.sort_values(["task_id", "method", "metric"]).reset_index(drop=True)
+    out = rows[COLUMNS].copy()
+    out["rep"] = out["rep"].astype(int)
+    return out.sort_values(["task_id", "method", "rep", "metric"]).reset_index(drop=True)
+
+
+def parse_run_id(run_id: str) -> tuple[str, str, str, int]:
+    """``(profile, task_id, method, rep)`` of ``"ci/tiny/trajectory-v0/BC/rep0"`` (a task id
+    holds one ``/``; method names hold none, ``plugins.check_name``)."""
+    parts = run_id.split("/")
+    if len(parts) < 4 or not parts[-1].startswith("rep") or not parts[-1][3:].isdigit():
+        raise ValueError(f"not a run id: {run_id!r}")
+    return parts[0], "/".join(parts[1:-2]), parts[-2], int(parts[-1][3:])
+
+
+def in_scope(run_id: str, tasks: list[str] | None, methods: list[str] | None,
+             reps: int | None) -> bool:
+    """Whether a sweep over these ``--tasks`` globs, ``--methods`` and ``--reps`` makes the
+    run ``run_id`` (None: no filter). A store entry that is not a run id (a damaged folder,
+    listed by ``collect`` under its path) is in scope, so that it is reported."""
+    try:
+        _, task_id, method, rep = parse_run_id(run_id)
+    except ValueError:
+        return True
+    return ((tasks is None or any(fnmatch.fnmatchcase(task_id, g) for g in tasks))
+            and (methods is None or method in methods)
+            and (reps is None or rep < reps))
 
 
 def compare(current: pd.DataFrame, reference: pd.DataFrame, *, rtol: float = 0.02,
             atol: float = 1e-6) -> tuple[list[str], list[str]]:
-    """Return (regressions, other changes) as printable lines."""
-    ref = {(r.task_id, r.method, r.metric): r for r in reference.itertuples()}
-    cur = {(r.task_id, r.method, r.metric): r for r in current.itertuples()}
+    """Return (regressions, other changes) as printable lines; both frames have
+    :data:`COLUMNS` (restrict ``reference`` to the runs in scope first)."""
+    ref = {(r.run_id, r.method, r.metric): r for r in reference.itertuples()}
+    cur = {(r.run_id, r.method, r.metric): r for r in current.itertuples()}
     bad, notes = [], []
     for key in sorted(set(ref) | set(cur)):
-        where = "/".join(key)
+        run_id, method, metric = key
+        _, task_id, _, rep = parse_run_id(run_id)
+        where = f"{task_id}/{method}/rep{rep}/{metric}"
         if key not in cur:
-            notes.append(f"missing now: {where} (reference {ref[key].mean:.6g})")
+            notes.append(f"missing now: {where} (reference {ref[key].value:.6g})")
             continue
         if key not in ref:
-            notes.append(f"new: {where} = {cur[key].mean:.6g}")
+            notes.append(f"new: {where} = {cur[key].value:.6g}")
             continue
-        r, c = float(ref[key].mean), float(cur[key].mean)
+        r, c = float(ref[key].value), float(cur[key].value)
         tol = rtol * abs(r) + atol
         if abs(c - r) <= tol or (pd.isna(r) and pd.isna(c)):
             continue
         if pd.isna(c):  # a metric that stopped being a number is never an improvement
             bad.append(f"{where}: NaN vs reference {r:.6g}")
             continue
-        direction = get_metric(key[2]).direction
+        direction = get_metric(metric).direction
         worse = (c > r + tol) if direction == "min" else (c < r - tol) if direction == "max" else False
         line = f"{where}: {c:.6g} vs reference {r:.6g} (tolerance {tol:.3g}, {direction} is better)"
         (bad if worse else notes).append(line)
     return bad, notes
+
+
+def read_reference(path: Path) -> pd.DataFrame:
+    """The reference values; an error that says what to do for a file in another format."""
+    ref = pd.read_csv(path)
+    missing = [c for c in COLUMNS if c not in ref.columns]
+    if missing:
+        raise ValueError(
+            f"{path}: columns {missing} are missing (it has {list(ref.columns)}): a reference "
+            "of per-cell means from before per-run values; write a new one with "
+            "`python -m benchmark.regression --update` on a machine you trust")
+    return ref[COLUMNS]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -87,6 +138,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--results", default="results", help="results folder (resumes; default results/)")
     ap.add_argument("--tasks", nargs="*", default=None, help="task globs (default: all)")
     ap.add_argument("--methods", nargs="*", default=None, help="methods (default: all listed)")
+    ap.add_argument("--reps", type=int, default=None, metavar="N",
+                    help="only the first N repetitions of each cell (default: the profile's "
+                         "seeds); the reference's other runs are out of scope")
     ap.add_argument("--jobs", type=int, default=2, help="parallel runs (default 2)")
     ap.add_argument("--wall-time-scale", default=None, metavar="FACTOR",
                     help="multiply every run's wall_time cap (see `run --help`); CI uses 4 so "
@@ -103,13 +157,21 @@ def main(argv: list[str] | None = None) -> int:
         run_args += ["--tasks", *args.tasks]
     if args.methods:
         run_args += ["--methods", *args.methods]
+    if args.reps is not None:
+        run_args += ["--reps", str(args.reps)]
     if args.wall_time_scale is not None:
         run_args += ["--wall-time-scale", str(args.wall_time_scale)]
     cli(run_args)
     registry = load_tasks()
+
+    def scoped(frame: pd.DataFrame) -> pd.DataFrame:
+        keep = [in_scope(r, args.tasks, args.methods, args.reps) for r in frame["run_id"]]
+        return frame[keep] if len(frame) else frame
+
     _, runs = collect(Path(args.results), "ci")
+    runs = scoped(runs)
     failed = runs[runs["status"] != "finished"]
-    current = summarise(Path(args.results), registry)
+    current = scoped(summarise(Path(args.results), registry))
     ref_path = Path(args.reference)
     if args.update:
         if len(failed):
@@ -119,26 +181,43 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: {len(failed)} run(s) did not finish; the reference is not updated "
                   f"(fix or rerun them, then --update again)", file=sys.stderr)
             return 1
+        # The runs out of this sweep's scope keep their reference values.
+        kept = pd.DataFrame(columns=COLUMNS)
+        if ref_path.is_file():
+            old = read_reference(ref_path)
+            kept = old[[not in_scope(r, args.tasks, args.methods, args.reps)
+                        for r in old["run_id"]]]
+        new = pd.concat([kept, current], ignore_index=True) if len(kept) else current
+        new = new.sort_values(["task_id", "method", "rep", "metric"]).reset_index(drop=True)
         ref_path.parent.mkdir(parents=True, exist_ok=True)
-        current.to_csv(ref_path, index=False, float_format="%.10g")
-        print(f"wrote {len(current)} reference values to {ref_path}")
+        atomic_write(ref_path, new.to_csv(index=False, float_format="%.10g"))
+        print(f"wrote {len(current)} reference values of {runs['run_id'].nunique()} runs "
+              f"(and kept {len(kept)} of runs out of scope) to {ref_path}")
         return 0
     if not ref_path.is_file():
         print(f"error: no reference at {ref_path}; create it with --update", file=sys.stderr)
         return 2
-    bad, notes = compare(current, pd.read_csv(ref_path), rtol=args.rtol, atol=args.atol)
+    try:
+        reference = read_reference(ref_path)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    ref_scope = scoped(reference)
+    bad, notes = compare(current, ref_scope, rtol=args.rtol, atol=args.atol)
     broken, slower = failed_runs(failed)
     bad += broken
-    notes += tight_caps(Path(args.results))
+    notes += [n for n in tight_caps(Path(args.results))
+              if in_scope(n.split()[1], args.tasks, args.methods, args.reps)]
     for line in notes:
         print(f"  note: {line}")
     for line in slower:
         print(f"  SLOWER: {line}")
     for line in bad:
         print(f"  REGRESSION: {line}")
-    print(f"regression check: {len(current)} values compared, {len(bad)} regressions, "
-          f"{len(slower)} slower (timed out), {len(notes)} other changes, "
-          f"in {time.time() - t0:.0f} s")
+    print(f"regression check: {len(current)} values of {runs['run_id'].nunique()} runs compared "
+          f"with {len(ref_scope)} reference values ({len(reference) - len(ref_scope)} more are "
+          f"out of this sweep's scope), {len(bad)} regressions, {len(slower)} slower (timed "
+          f"out), {len(notes)} other changes, in {time.time() - t0:.0f} s")
     return 1 if bad else 3 if slower else 0
 
 

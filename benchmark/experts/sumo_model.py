@@ -124,7 +124,7 @@ class SumoModelExpert(Expert):
                                       "task": task.id})
         finally:
             sim.close()
-        demos.save(folder)
+        demos.save(folder, replace=False)
         return Demonstrations.load(folder)
 
 

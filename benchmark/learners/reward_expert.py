@@ -143,7 +143,7 @@ def learned_expert_demos(task: Any, horizon: float, seed: int, *, scenario: Any)
                              "dataset": task.dataset, "task": task.id})
     finally:
         sim.close()
-    demos.save(folder)
+    demos.save(folder, replace=False)
     return Demonstrations.load(folder)
 
 

@@ -153,7 +153,7 @@ def ngsim_demonstrations(task: Any, horizon: float, seed: int, *, scenario: Any,
     finally:
         sim.close()
     demos = _with_recorded_values(raw, prep, horizon, task.step_length)
-    demos.save(folder)
+    demos.save(folder, replace=False)
     return Demonstrations.load(folder)
 
 

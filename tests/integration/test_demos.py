@@ -39,6 +39,20 @@ def test_same_seed_gives_identical_files(tiny_scenario, tmp_path: Path) -> None:
 
 
 @pytest.mark.sumo
+def test_a_cache_save_keeps_a_set_published_first(tiny_scenario, tmp_path: Path) -> None:
+    # Two workers that record the same (keyed) set: the second keeps the first's files,
+    # so a reader of the first is never left without them; an export replaces.
+    first = _demos(tiny_scenario, "krauss-sanity", seed=7).save(tmp_path / "d")
+    stamp = (first / "manifest.json").stat().st_mtime_ns
+    other = _demos(tiny_scenario, "krauss-sanity", seed=8)
+    assert other.save(tmp_path / "d", replace=False) == first
+    assert (first / "manifest.json").stat().st_mtime_ns == stamp
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no tmp left
+    other.save(tmp_path / "d")
+    assert Demonstrations.load(first).n_rows == other.n_rows
+
+
+@pytest.mark.sumo
 def test_rows_are_consistent(tiny_scenario) -> None:
     d = _demos(tiny_scenario, "idm", seed=1)
     m = len(d.meta["lane_ids"])
