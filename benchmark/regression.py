@@ -184,7 +184,11 @@ def main(argv: list[str] | None = None) -> int:
         # The runs out of this sweep's scope keep their reference values.
         kept = pd.DataFrame(columns=COLUMNS)
         if ref_path.is_file():
-            old = read_reference(ref_path)
+            try:
+                old = read_reference(ref_path)
+            except ValueError as err:  # another format: nothing of it can be kept
+                print(f"note: {err}; it is replaced, and keeps no values", file=sys.stderr)
+                old = pd.DataFrame(columns=COLUMNS)
             kept = old[[not in_scope(r, args.tasks, args.methods, args.reps)
                         for r in old["run_id"]]]
         new = pd.concat([kept, current], ignore_index=True) if len(kept) else current
