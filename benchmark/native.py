@@ -169,7 +169,7 @@ def build_native(spec: DatasetSpec, *, cache: Path, force: bool = False) -> Scen
             "additional_files": additional,
             "sources": {name: sha256_file(spec.path / name) for name in spec.file_names()},
         }
-        publish_build(tmp, folder, summary)
+        publish_build(tmp, folder, summary, replace=force)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -104,17 +104,26 @@ def build_from_files(name: str, roadnet: Path, flow: Path, *, cache: Path | None
     try:
         summary = convert(roadnet, flow, tmp)
         summary["cache_key"] = key
-        publish_build(tmp, folder, summary)
+        publish_build(tmp, folder, summary, replace=force)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return Scenario(name, folder, key, json.loads(done.read_text()))
 
 
-def publish_build(tmp: Path, folder: Path, summary: dict[str, Any]) -> None:
+def publish_build(tmp: Path, folder: Path, summary: dict[str, Any], *,
+                  replace: bool = False) -> None:
     """Finish a scenario build made in ``tmp``: write its ``summary.json`` (the marker of a
-    complete build) and rename it into ``folder``, replacing an older build there."""
+    complete build) and rename it into ``folder``.
+
+    A complete build already in ``folder`` is kept unless ``replace`` (a forced rebuild): the
+    folder name holds the cache key, so another process that finished first published the
+    same files, and its readers (SUMO restarts every episode) must not lose them. An
+    incomplete folder (no ``summary.json``, a build that died) is replaced."""
     (tmp / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
+    if (folder / "summary.json").is_file() and not replace:
+        shutil.rmtree(tmp, ignore_errors=True)
+        return
     if folder.exists():
         shutil.rmtree(folder)
     try:
