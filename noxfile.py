@@ -24,6 +24,7 @@ from __future__ import annotations
 import hashlib
 import os
 import re
+import shutil
 import sys
 import tomllib
 from pathlib import Path
@@ -33,6 +34,9 @@ import nox
 nox.options.reuse_existing_virtualenvs = True
 nox.options.sessions = ["tests"]
 nox.options.default_venv_backend = "venv"
+# uv finds the wheels pip is pointed at on this project's machines (the CPU torch on disk).
+if os.environ.get("PIP_FIND_LINKS") and not os.environ.get("UV_FIND_LINKS"):
+    os.environ["UV_FIND_LINKS"] = os.environ["PIP_FIND_LINKS"]
 
 
 #: The virtualenv the SUMO sessions share (see the module docstring).
@@ -46,15 +50,23 @@ def _dev(session: nox.Session) -> tuple[str, dict[str, str]]:
     environment that activates it (its bin first on PATH, as nox's own venvs are)."""
     py = DEV_VENV / "bin" / "python"
     stamp = DEV_VENV / ".installed"
+    uv = shutil.which("uv")
     want = hashlib.sha256(Path("pyproject.toml").read_bytes()
                           + repr(DEV_EXTRAS).encode()).hexdigest()
     if not py.exists():
-        session.run(sys.executable, "-m", "venv", str(DEV_VENV), external=True)
+        if uv:
+            session.run(uv, "venv", "-q", "--python", sys.executable, str(DEV_VENV),
+                        external=True)
+        else:
+            session.run(sys.executable, "-m", "venv", str(DEV_VENV), external=True)
     if not stamp.is_file() or stamp.read_text().strip() != want:
+        # uv when it is there (`.ci/run` installs it): it resolves and installs the 1 GB of
+        # dependencies in well under a minute where pip takes about three.
+        install = ([uv, "pip", "install", "-q", "--python", str(py)] if uv
+                   else [str(py), "-m", "pip", "install", "-q"])
         # torch first, pinned: a bare `torch` requirement could pull a multi-GB CUDA build.
-        session.run(str(py), "-m", "pip", "install", "-q", "torch==2.13.0", external=True)
-        session.run(str(py), "-m", "pip", "install", "-q", "-e", ".[dev]", *DEV_EXTRAS,
-                    external=True)
+        session.run(*install, "torch==2.13.0", external=True)
+        session.run(*install, "-e", ".[dev]", *DEV_EXTRAS, external=True)
         stamp.write_text(want + "\n")
     env = {"VIRTUAL_ENV": str(DEV_VENV.absolute()),
            "PATH": f"{(DEV_VENV / 'bin').absolute()}{os.pathsep}{os.environ.get('PATH', '')}"}
@@ -91,7 +103,7 @@ def _requirements_without_sumo() -> list[str]:
             if _requirement_name(r) not in SUMO_PACKAGES]
 
 
-@nox.session
+@nox.session(venv_backend="uv|venv")
 def quick(session: nox.Session) -> None:
     """The contract suite on the toy simulation (benchmark/env/toy.py), in a venv without SUMO:
     proves the harness and every plugin run where libsumo is not installed."""
