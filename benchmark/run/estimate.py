@@ -13,9 +13,14 @@ steps times the load of the dataset evaluated on (``test_dataset`` where a task 
    steps x load;
 3. ``no basis`` -- the method has never run here: nothing is guessed.
 
+A stored run's cost is its CPU time (``cpu_time`` in the manifest: the worker's threads,
+libsumo's included, and its children) where it is recorded, else its wall time (manifests
+from before ``cpu_time``). CPU time is what the run needed whatever else the machine was
+doing, so a basis measured beside other work does not inflate the estimate; the estimate
+is then the wall time on an idle machine (a run is single-threaded: torch uses one thread).
 Stored runs of any code version count (a stale run cost what it cost); failed runs do not
-(a failure ends early), timed-out ones do (they cost their cap). The estimate's error
-against a real sweep is recorded in NOTES.md.
+(a failure ends early), timed-out ones do (they cost their cap, a wall time). The
+estimate's error against a real sweep is recorded in NOTES.md.
 """
 
 from __future__ import annotations
@@ -121,6 +126,9 @@ def history(roots: Iterable[Path], registry: Any) -> list[_Past]:
                 continue
             key = f"{man.get('run_id')}:{man.get('config_hash')}"
             wall = man.get("wall_time")
+            cpu = man.get("cpu_time")
+            if man.get("status") == "finished" and isinstance(cpu, int | float) and cpu > 0:
+                wall = cpu  # the module docstring: the cost whatever the machine's load
             if key in seen or not isinstance(wall, int | float) or wall <= 0:
                 continue
             seen.add(key)

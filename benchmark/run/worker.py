@@ -90,6 +90,22 @@ def _environment() -> dict[str, Any]:
             "cpu_count": os.cpu_count(), "cache_root": str(CACHE_ROOT)}
 
 
+def _cpu_seconds() -> float:
+    """CPU seconds (user + system) used so far by this process and its reaped children."""
+    import resource
+
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def _load_average() -> float | None:
+    """The 1-minute load average, or None where the platform has none."""
+    try:
+        return round(os.getloadavg()[0], 2)
+    except OSError:
+        return None
+
+
 def git_commit() -> str:
     """The repository's HEAD commit (with ``+dirty`` if uncommitted changes), or "unknown"."""
     # GIT_OPTIONAL_LOCKS=0: `git status` must never take the index lock, or a worker killed
@@ -261,6 +277,8 @@ def _execute(spec: RunSpec, final: Path) -> dict[str, Any]:
     # stored, and every path here is absolute already.
     cwd = os.getcwd()
     t_start = time.time()
+    cpu_start = _cpu_seconds()
+    load_start = _load_average()
     manifest: dict[str, Any] = {
         "run_id": spec.run_id, "config_hash": spec.config_hash, "task_id": spec.task_id,
         "profile": spec.profile, "method": spec.method, "rep": spec.rep, "seeds": spec.seeds,
@@ -336,6 +354,12 @@ def _execute(spec: RunSpec, final: Path) -> dict[str, Any]:
                 pass
         memory.stop()
     manifest["wall_time"] = time.time() - t_start
+    # CPU seconds (this process's threads, libsumo's included, and its waited-for children):
+    # what the run cost whatever else the machine was doing, the cost estimate's basis.
+    manifest["cpu_time"] = _cpu_seconds() - cpu_start
+    # The machine's 1-minute load average at the start and the end: a wall time measured
+    # beside other work reads as such.
+    manifest["load_average"] = [load_start, _load_average()]
     manifest["finished"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     manifest.update(memory_fields(memory))
     if manifest["status"] == "failed" and manifest.get("error", "").startswith("disk full"):

@@ -32,6 +32,8 @@ def test_the_manifest_command_reruns_exactly_that_run(tmp_path: Path) -> None:
     env = man["environment"]
     assert env["torch_threads"] == 1
     assert "PYTHONHASHSEED" in env["variables"] and env["cpu_count"] >= 1
+    # What the run cost: CPU seconds (the estimate's basis) and the load it ran under.
+    assert 0 < man["cpu_time"] and len(man["load_average"]) == 2
     assert man["demonstrations"]["source"].startswith("cache:demos/")
     before = (rep1 / "metrics.csv").read_bytes()
     rep0 = (results / "ci" / "toy__trajectory-v1" / "Const-Vmax" / "rep0" / "manifest.json")

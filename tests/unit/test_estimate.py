@@ -68,19 +68,21 @@ def test_summary_packs_runs_onto_slots() -> None:
 
 
 def test_history_reads_finished_and_timed_out_manifests(tmp_path: Path) -> None:
-    def put(method: str, status: str, wall: float) -> None:
+    def put(method: str, status: str, wall: float, **extra: float) -> None:
         folder = tmp_path / "paper" / "hz3__trajectory-v1" / method / "rep0"
         folder.mkdir(parents=True)
         (folder / "manifest.json").write_text(json.dumps({
             "run_id": f"paper/hz3/trajectory-v1/{method}/rep0", "config_hash": "h",
             "task_id": "hz3/trajectory-v1", "profile": "paper", "method": method,
-            "status": status, "wall_time": wall}))
+            "status": status, "wall_time": wall, **extra}))
 
-    put("BC", "finished", 100.0)
-    put("MA-GAIL", "timeout", 900.0)
+    put("BC", "finished", 100.0)  # a manifest from before cpu_time: its wall time
+    put("MA-GAIL", "timeout", 900.0, cpu_time=300.0)  # a timeout costs its cap
     put("PS-AIRL", "failed", 5.0)  # a failure ends early: no basis for the cost
+    # Measured beside other work: 250 s of wall time for 120 s of CPU; the CPU is the cost.
+    put("DeepIRL", "finished", 250.0, cpu_time=120.0)
     got = {p.method: p.wall_time for p in history([tmp_path, tmp_path], REG)}
-    assert got == {"BC": 100.0, "MA-GAIL": 900.0}
+    assert got == {"BC": 100.0, "MA-GAIL": 900.0, "DeepIRL": 120.0}
 
 
 def test_sweep_clock_counts_and_estimates_what_is_left() -> None:
