@@ -5,7 +5,7 @@
                                   then reports/ci (about 20 minutes on 2 cores)
     nox -s benchmark -- --profile paper --jobs 2     the full benchmark, every task (hours)
     nox -s tables                 re-render reports/ from stored results (no training)
-    nox -s tests                  the test suite (what CI runs)
+    nox -s tests                  the test suite (what CI runs), on every core
     nox -s quick                  the contract suite on the toy simulation, in a venv without
                                   SUMO (seconds once the venv exists)
     nox -s regression             run the ci profile and compare with committed references
@@ -75,10 +75,19 @@ def _dev(session: nox.Session) -> tuple[str, dict[str, str]]:
 
 @nox.session(venv_backend="none")
 def tests(session: nox.Session) -> None:
-    """The full test suite (unit, contract, SUMO integration, regression)."""
+    """The full test suite (unit, contract, SUMO integration), spread over the machine's
+    cores by pytest-xdist; ``LEARNSIM_TEST_WORKERS=0 nox -s tests`` runs it in one process
+    (a debugger, or a traceback in order), ``=N`` on N workers."""
     py, env = _dev(session)
+    workers = os.environ.get("LEARNSIM_TEST_WORKERS", "auto")
+    # --dist loadfile: a file's tests share one worker, so a module's fixtures (a Ray
+    # cluster, a sweep that several tests read) are built once, not once per worker.
+    # --benchmark-disable: pytest-benchmark warns, and so fails under filterwarnings=error,
+    # when xdist is on; the speed benchmarks are scripts (`nox -s perf`), not these tests.
+    parallel = ([] if workers == "0"
+                else ["-n", workers, "--dist", "loadfile", "--benchmark-disable"])
     # pytest exits 5 when it collected no test: nox treats every non-zero exit as a failure.
-    session.run(py, "-m", "pytest", "-q", "-p", "no:cacheprovider", *session.posargs,
+    session.run(py, "-m", "pytest", "-q", "-p", "no:cacheprovider", *parallel, *session.posargs,
                 env=env, external=True)
 
 
@@ -95,10 +104,11 @@ def _requirement_name(req: str) -> str:
 
 
 def _requirements_without_sumo() -> list[str]:
-    """The project's dependencies less SUMO's, plus pytest, read from pyproject.toml (so they
-    cannot drift from what `pip install -e .` installs)."""
+    """The project's dependencies less SUMO's, plus pytest and pytest-xdist, read from
+    pyproject.toml (so they cannot drift from what `pip install -e .` installs)."""
     project = tomllib.loads(Path("pyproject.toml").read_text())["project"]
-    dev = [r for r in project["optional-dependencies"]["dev"] if _requirement_name(r) == "pytest"]
+    dev = [r for r in project["optional-dependencies"]["dev"]
+           if _requirement_name(r) in ("pytest", "pytest-xdist")]
     return [r for r in [*project["dependencies"], *dev]
             if _requirement_name(r) not in SUMO_PACKAGES]
 
@@ -123,8 +133,10 @@ def quick(session: nox.Session) -> None:
     # `-m "not sumo"`: the SUMO twins of the toy checks are deselected, not listed as skipped.
     # pytest exits 5 when no test was collected or all were deselected; nox fails a session on
     # any non-zero exit, so a quick run that tested nothing fails.
+    workers = os.environ.get("LEARNSIM_TEST_WORKERS", "auto")
+    parallel = [] if workers == "0" else ["-n", workers, "--dist", "loadfile"]
     session.run("python", "-m", "pytest", "-q", "-p", "no:cacheprovider", "-m", "not sumo",
-                *(session.posargs or QUICK_TESTS))
+                *parallel, *(session.posargs or QUICK_TESTS))
 
 
 @nox.session(venv_backend="none")
