@@ -325,6 +325,7 @@ def _manifest_hint(pr: Any, man: dict[str, Any]) -> str:
 def cmd_run(args: argparse.Namespace) -> int:
     from benchmark.run.backends import import_ray, make_backend
     from benchmark.run.paths import DEFAULT_RESULTS
+    from benchmark.run.paths import REFERENCE_COSTS as COSTS
     from benchmark.run.plan import plan
     from benchmark.run.store import clean_orphans, lock_holder, read_progress
     from benchmark.run.sweep import sweep
@@ -360,8 +361,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         from benchmark.run.estimate import estimate, fmt_seconds, history, summary
 
         # The cost model is fitted from every stored run here and in the repository's own
-        # results (benchmark.run.estimate).
-        past = history(dict.fromkeys([results, DEFAULT_RESULTS.absolute()]), reg)
+        # results, and from the committed cost file of the regression runs
+        # (benchmark.run.estimate).
+        past = history(dict.fromkeys([results, DEFAULT_RESULTS.absolute()]), reg,
+                       cost_files=[COSTS])
         todo = []
         for pr in runs:
             line = f"{pr.state:7s} {pr.spec.run_id}   seeds={pr.spec.seeds}"
@@ -394,7 +397,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     # estimate of the runs to do (benchmark.run.estimate).
     from benchmark.run.estimate import SweepClock, estimate, history
 
-    past = history(dict.fromkeys([results, DEFAULT_RESULTS.absolute()]), reg)
+    past = history(dict.fromkeys([results, DEFAULT_RESULTS.absolute()]), reg,
+                   cost_files=[COSTS])
     to_do = [pr for pr in runs if pr.state != "cached" or args.force]
     clock = SweepClock({pr.spec.run_id: estimate(pr.spec, reg.get(pr.spec.task_id), past).seconds
                         for pr in to_do}, backend.slots if backend else 1)

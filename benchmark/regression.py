@@ -32,6 +32,7 @@ import fnmatch
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -39,9 +40,9 @@ from benchmark.atomicio import atomic_write
 from benchmark.cli import main as cli
 from benchmark.metric_registry import get_metric
 from benchmark.results import collect
+from benchmark.run.paths import REFERENCE
 from benchmark.tasks import load_tasks
 
-REFERENCE = Path(__file__).resolve().parent.parent / "tests" / "reference" / "ci.csv"
 EXTRA_METRICS = ("collisions", "red_light_violations")
 
 
@@ -197,6 +198,9 @@ def main(argv: list[str] | None = None) -> int:
         atomic_write(ref_path, new.to_csv(index=False, float_format="%.10g"))
         print(f"wrote {len(current)} reference values of {runs['run_id'].nunique()} runs "
               f"(and kept {len(kept)} of runs out of scope) to {ref_path}")
+        costs = write_costs(Path(args.results), costs_path(ref_path),
+                            lambda r: in_scope(r, args.tasks, args.methods, args.reps))
+        print(f"wrote the cost of {costs} runs to {costs_path(ref_path)}")
         return 0
     if not ref_path.is_file():
         print(f"error: no reference at {ref_path}; create it with --update", file=sys.stderr)
@@ -223,6 +227,34 @@ def main(argv: list[str] | None = None) -> int:
           f"out of this sweep's scope), {len(bad)} regressions, {len(slower)} slower (timed "
           f"out), {len(notes)} other changes, in {time.time() - t0:.0f} s")
     return 1 if bad else 3 if slower else 0
+
+
+def costs_path(reference: Path) -> Path:
+    """The cost file that goes with a reference file (``ci.csv`` -> ``ci_costs.csv``)."""
+    return reference.with_name(f"{reference.stem}_costs.csv")
+
+
+def write_costs(results: Path, path: Path, scope: Any, profile: str = "ci") -> int:
+    """Write the wall and CPU time of the ``profile`` runs stored under ``results`` that are
+    in ``scope`` (a predicate on run ids) to the cost file ``path``, keeping its rows of runs
+    out of scope; ``run --dry-run`` estimates from it (:mod:`benchmark.run.estimate`).
+    Returns the number of runs written."""
+    from benchmark.run.estimate import COST_COLUMNS, cost_rows
+
+    mine = pd.DataFrame([r for r in cost_rows([results]) if r["profile"] == profile
+                         and scope(r["run_id"])], columns=COST_COLUMNS)
+    kept = pd.DataFrame(columns=COST_COLUMNS)
+    if path.is_file():
+        try:
+            old = pd.read_csv(path)
+        except (OSError, ValueError, pd.errors.ParserError):
+            old = pd.DataFrame(columns=COST_COLUMNS)
+        if set(COST_COLUMNS) <= set(old.columns):
+            kept = old[[not scope(r) for r in old["run_id"]]][COST_COLUMNS]
+    new = pd.concat([kept, mine], ignore_index=True) if len(kept) else mine
+    new = new.sort_values("run_id").reset_index(drop=True)
+    atomic_write(path, new.to_csv(index=False, float_format="%.4g"))
+    return len(mine)
 
 
 def failed_runs(failed: pd.DataFrame) -> tuple[list[str], list[str]]:

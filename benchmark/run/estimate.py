@@ -18,6 +18,11 @@ libsumo's included, and its children) where it is recorded, else its wall time (
 from before ``cpu_time``). CPU time is what the run needed whatever else the machine was
 doing, so a basis measured beside other work does not inflate the estimate; the estimate
 is then the wall time on an idle machine (a run is single-threaded: torch uses one thread).
+Besides the stored manifests, the cost files committed with the regression reference
+(``tests/reference/ci_costs.csv``, written by ``python -m benchmark.regression --update``
+from the same runs as the reference values) are a basis: a fresh clone has no ``ci`` runs,
+and scaling ``paper`` runs down to ``ci`` misses the fixed costs (a 100-epoch BC fit, a
+SUMO start, the demonstrations) that dominate a short run, by about 5x (NOTES.md).
 Stored runs of any code version count (a stale run cost what it cost); failed runs do not
 (a failure ends early), timed-out ones do (they cost their cap, a wall time). The
 estimate's error against a real sweep is recorded in NOTES.md.
@@ -113,8 +118,47 @@ def work(task: Any, profile: str) -> float:
     return prof.sim_steps * load(task.dataset) + horizon / task.step_length * load(test)
 
 
-def history(roots: Iterable[Path], registry: Any) -> list[_Past]:
-    """Finished and timed-out runs stored under ``roots`` whose task is in ``registry``."""
+#: The columns of a cost file (one row per run; ``cpu_time`` may be empty).
+COST_COLUMNS = ["run_id", "config_hash", "task_id", "profile", "method", "status",
+                "wall_time", "cpu_time"]
+
+
+def cost_rows(roots: Iterable[Path]) -> list[dict[str, Any]]:
+    """One :data:`COST_COLUMNS` row per finished or timed-out run stored under ``roots``
+    (what a cost file holds)."""
+    rows = []
+    for root in roots:
+        for man_path in sorted(Path(root).glob("*/*/*/rep*/manifest.json")):
+            man = read_manifest(man_path.parent)
+            if man and man.get("status") in ("finished", "timeout"):
+                rows.append({k: man.get(k) for k in COST_COLUMNS})
+    return rows
+
+
+def _read_cost_file(path: Path) -> list[dict[str, Any]]:
+    """The rows of a cost file; a missing or unreadable one gives none (it is only a basis
+    for an estimate, never a reason for a sweep not to start)."""
+    import csv
+
+    try:
+        with open(path, newline="") as f:
+            return list(csv.DictReader(f))
+    except (OSError, UnicodeDecodeError, csv.Error):
+        return []
+
+
+def _num(x: Any) -> float | None:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return None
+    return v if v == v else None  # NaN: not recorded
+
+
+def history(roots: Iterable[Path], registry: Any,
+            cost_files: Iterable[Path] = ()) -> list[_Past]:
+    """Finished and timed-out runs stored under ``roots``, then those listed in
+    ``cost_files`` (a run in both counts once), whose task is in ``registry``."""
     out: list[_Past] = []
     seen: set[str] = set()
     for root in roots:
@@ -139,6 +183,22 @@ def history(roots: Iterable[Path], registry: Any) -> list[_Past]:
                 continue
             out.append(_Past(task.id, task.protocol, str(man.get("method")),
                              str(man.get("profile")), float(wall), w))
+    for path in cost_files:
+        for row in _read_cost_file(Path(path)):
+            key = f"{row.get('run_id')}:{row.get('config_hash')}"
+            wall, cpu = _num(row.get("wall_time")), _num(row.get("cpu_time"))
+            if row.get("status") == "finished" and cpu is not None and cpu > 0:
+                wall = cpu
+            if key in seen or wall is None or wall <= 0:
+                continue
+            seen.add(key)
+            try:
+                task = registry.get(str(row.get("task_id")))
+                w = work(task, str(row.get("profile")))
+            except Exception:  # a task or profile not in this registry: no basis from it
+                continue
+            out.append(_Past(task.id, task.protocol, str(row.get("method")),
+                             str(row.get("profile")), wall, w))
     return out
 
 

@@ -132,3 +132,37 @@ def test_sweep_clock_follows_a_running_runs_own_progress() -> None:
     clock.finish(a, ok=True)
     clock.observe(a, "fit", 0.9)  # a late note of a finished run is ignored
     assert a not in clock.notes and clock.eta() == 360
+
+
+def test_a_cost_file_is_a_basis_and_a_stored_run_counts_once(tmp_path: Path) -> None:
+    from benchmark.regression import REFERENCE, costs_path, write_costs
+    from benchmark.run.paths import REFERENCE_COSTS
+
+    assert costs_path(REFERENCE) == REFERENCE_COSTS  # what --update writes, dry-run reads
+    def put(root: Path, method: str, rep: int, wall: float, cpu: float | None) -> None:
+        folder = root / "ci" / "hz3__trajectory-v1" / method / f"rep{rep}"
+        folder.mkdir(parents=True)
+        man = {"run_id": f"ci/hz3/trajectory-v1/{method}/rep{rep}", "config_hash": "h",
+               "task_id": "hz3/trajectory-v1", "profile": "ci", "method": method,
+               "status": "finished", "wall_time": wall}
+        if cpu is not None:
+            man["cpu_time"] = cpu
+        (folder / "manifest.json").write_text(json.dumps(man))
+
+    made = tmp_path / "made"
+    put(made, "BC", 0, 40.0, 20.0)
+    put(made, "BC", 1, 44.0, None)
+    put(made, "DeepIRL", 0, 30.0, 25.0)
+    costs = tmp_path / "ci_costs.csv"
+    # A first file of BC and DeepIRL; then an update of BC's runs only keeps DeepIRL's row.
+    assert write_costs(made, costs, lambda r: True) == 3
+    (made / "ci" / "hz3__trajectory-v1" / "BC" / "rep0" / "manifest.json").unlink()
+    assert write_costs(made, costs, lambda r: "/BC/" in r) == 1
+    got = sorted((p.method, p.wall_time) for p in history([], REG, cost_files=[costs]))
+    assert got == [("BC", 44.0), ("DeepIRL", 25.0)]  # CPU time where recorded
+    # The store holds DeepIRL's run too: it counts once; a missing file is no basis at all.
+    past = history([made], REG, cost_files=[costs, tmp_path / "missing.csv"])
+    assert sorted(p.method for p in past) == ["BC", "DeepIRL"]
+    est = estimate(_spec("hz3/trajectory-v1", "DeepIRL", "ci"), REG.get("hz3/trajectory-v1"),
+                   past)
+    assert est.seconds == 25.0 and est.basis.startswith("measured")
