@@ -37,10 +37,10 @@ from typing import Any, Literal
 
 import numpy as np
 import torch
-from sklearn.cluster import SpectralClustering
-from sklearn.neighbors import NearestNeighbors
-from sklearn.preprocessing import StandardScaler
 from torch import nn
+
+# scikit-learn is imported where it is used: it takes 2.5 s, which every process that only
+# lists the plugins (each CLI call imports every methods/ file) would otherwise pay.
 
 __all__ = [
     "ActionBinner",
@@ -161,6 +161,8 @@ class StateClusterer:
         """
         X = self._check_X(X, fitting=True)
         self.warnings_ = []
+        from sklearn.preprocessing import StandardScaler
+
         self.scaler_ = StandardScaler().fit(X)
         Z = self.scaler_.transform(X)
         uniq, counts = np.unique(Z, axis=0, return_counts=True)
@@ -200,6 +202,8 @@ class StateClusterer:
 
         # A plain neighbour index rather than KNeighborsClassifier: its uniform vote breaks ties
         # towards the smallest label, and our rule sends them to the nearest neighbour.
+        from sklearn.neighbors import NearestNeighbors
+
         self._knn = NearestNeighbors(n_neighbors=min(self.k_vote, len(uniq)), algorithm="brute")
         self._knn.fit(uniq)
         self._fitted = True
@@ -208,6 +212,8 @@ class StateClusterer:
     def _spectral(self, pts: np.ndarray) -> np.ndarray:
         """Run sklearn spectral clustering on distinct standardised points."""
         n_clusters = self.n_clusters
+        from sklearn.cluster import SpectralClustering
+
         sc = SpectralClustering(
             n_clusters=n_clusters,
             affinity="nearest_neighbors",

@@ -10,6 +10,8 @@ native code) and recorded as ``timeout``.
 from __future__ import annotations
 
 import gc
+import importlib.abc
+import importlib.util
 import json
 import math
 import os
@@ -17,11 +19,14 @@ import platform
 import shutil
 import signal
 import subprocess
+import sys
 import threading
 import time
 import traceback
 import uuid
+from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -88,6 +93,64 @@ def _environment() -> dict[str, Any]:
 
     return {"variables": {k: os.environ.get(k) for k in RECORDED_ENV},
             "cpu_count": os.cpu_count(), "cache_root": str(CACHE_ROOT)}
+
+
+class _OnImport(importlib.abc.MetaPathFinder):
+    """Calls ``then(module)`` once, right after the module ``name`` is first imported (a
+    post-import hook: this finder finds the module as the others would, and wraps its
+    loader's ``exec_module``)."""
+
+    def __init__(self, name: str, then: Callable[[ModuleType], None]) -> None:
+        self.name, self.then = name, then
+
+    def find_spec(self, fullname: str, path: Any, target: Any = None) -> Any:
+        if fullname != self.name:
+            return None
+        self.remove()  # once, and the lookup below must not find this finder again
+        spec = importlib.util.find_spec(fullname)
+        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
+            return spec
+        run, then = spec.loader.exec_module, self.then
+
+        def exec_module(module: ModuleType) -> None:
+            run(module)
+            then(module)
+
+        spec.loader.exec_module = exec_module  # type: ignore[method-assign]
+        return spec
+
+    def remove(self) -> None:
+        """Uninstall (a no-op once it has fired)."""
+        if self in sys.meta_path:
+            sys.meta_path.remove(self)
+
+
+def _seed_torch(seed: int, manifest: dict[str, Any]) -> None:
+    """Seed torch and pin it to one thread: now if it is imported (a plugin that imports it
+    at module level), else the moment anything imports it (a plugin that imports it inside
+    ``fit``, or never). Importing torch takes about 3 s, more than a whole reference run on
+    the toy or tiny tasks, so the worker no longer imports it for methods that never use
+    it; the numbers are the same, since nothing can draw from torch's generator before the
+    seed. ``environment.torch_threads`` is None in the manifest of a run that never
+    imported torch."""
+
+    def configure(torch: ModuleType) -> None:
+        torch.manual_seed(seed)
+        torch.set_num_threads(1)
+        manifest["environment"]["torch_threads"] = torch.get_num_threads()
+
+    if "torch" in sys.modules:
+        configure(sys.modules["torch"])
+        return
+    manifest["environment"]["torch_threads"] = None
+    # Removed when the run ends (_execute), should it run inside a longer-lived process.
+    sys.meta_path.insert(0, _OnImport("torch", configure))
+
+
+def _remove_torch_hook() -> None:
+    """Uninstall a :func:`_seed_torch` hook that has not fired."""
+    for finder in [f for f in sys.meta_path if isinstance(f, _OnImport) and f.name == "torch"]:
+        finder.remove()
 
 
 def _cpu_seconds() -> float:
@@ -341,6 +404,7 @@ def _execute(spec: RunSpec, final: Path) -> dict[str, Any]:
         manifest.update({"status": "failed", "error": error, "failed_in": progress.stage,
                          "traceback": tb})
     finally:
+        _remove_torch_hook()
         if use_alarm:
             signal.signal(signal.SIGALRM, previous_handler)
         try:
@@ -427,11 +491,7 @@ def _run(spec: RunSpec, tmp: Path, manifest: dict[str, Any], diag: Any,
     # Methods draw from their own seeded generators; global seeds make stray library
     # randomness reproducible too.
     np.random.seed(spec.seeds["train"] % (2**32))
-    import torch  # every fit may use it; imported here, not by the runner (2 s per process)
-
-    torch.manual_seed(spec.seeds["train"])
-    torch.set_num_threads(1)
-    manifest["environment"]["torch_threads"] = torch.get_num_threads()
+    _seed_torch(spec.seeds["train"], manifest)
     t0 = time.perf_counter()
     method.fit(ctx)
     fit_time = time.perf_counter() - t0
