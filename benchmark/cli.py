@@ -50,10 +50,11 @@ def _registry(args: argparse.Namespace) -> Any:
     return load_tasks(args.tasks_file)
 
 
-def _plugins(args: argparse.Namespace) -> dict[str, Any]:
+def _plugins(args: argparse.Namespace, only: list[str] | None = None) -> dict[str, Any]:
+    """The plugins; with ``only`` (``run --methods``), just the files that may hold them."""
     from benchmark.plugins import discover
 
-    return discover(getattr(args, "plugin", None) or [])
+    return discover(getattr(args, "plugin", None) or [], only=only)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -346,7 +347,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     elif args.address:
         make_backend(args.backend, address=args.address)
     reg = _registry(args)
-    plugins = _plugins(args)
+    plugins = _plugins(args, only=args.methods)
     results = Path(args.results or DEFAULT_RESULTS).absolute()
     problem = _unwritable(results) if not args.dry_run else ""
     if problem:

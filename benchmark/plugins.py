@@ -225,8 +225,58 @@ def load_spec(spec: str) -> PluginInfo:
         return PluginInfo(spec, spec, None, f"{type(exc).__name__}: {exc}")
 
 
-def discover(extra: list[str] | None = None, methods_dir: Path | None = None) -> dict[str, PluginInfo]:
+def static_names(path: Path) -> set[str] | None:
+    """The method names a plugin file declares, read with ``ast`` (never imported): the
+    string literals assigned to ``name`` in its top-level classes. None when it cannot be
+    told that way (unparsable, or a class whose ``name`` is not a literal): then only an
+    import says."""
+    import ast
+
+    try:
+        tree = ast.parse(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, SyntaxError, ValueError):
+        return None
+    names: set[str] = set()
+    for node in tree.body:
+        if not isinstance(node, ast.ClassDef):
+            continue
+        for stmt in node.body:
+            target = value = None
+            if isinstance(stmt, ast.Assign) and len(stmt.targets) == 1:
+                target, value = stmt.targets[0], stmt.value
+            elif isinstance(stmt, ast.AnnAssign):
+                target, value = stmt.target, stmt.value
+            if isinstance(target, ast.Name) and target.id == "name":
+                if not (isinstance(value, ast.Constant) and isinstance(value.value, str)):
+                    return None
+                names.add(value.value)
+    return names or None
+
+
+def _files_for(files: list[Path], only: list[str]) -> list[Path]:
+    """Of the plugin ``files``, those that may hold one of the methods ``only`` (by
+    :func:`static_names`; a file that cannot be read so is kept), or every file if some
+    wanted name is found in none (a typo: the full listing gives "did you mean")."""
+    want = {name_key(n) for n in only}
+    keep, seen = [], set()
+    for path in files:
+        names = static_names(path)
+        keys = {name_key(n) for n in names} if names is not None else None
+        if keys is None or keys & want:
+            keep.append(path)
+            seen |= keys or set()
+    return keep if want <= seen else files
+
+
+def discover(extra: list[str] | None = None, methods_dir: Path | None = None,
+             only: list[str] | None = None) -> dict[str, PluginInfo]:
     """All plugins: ``methods_dir/[!_]*.py`` (sorted) plus ``extra`` files or specs.
+
+    ``only`` (method names, as ``run --methods`` gives them) imports only the files that
+    may hold those methods (:func:`static_names`) and the ``extra`` ones: a plugin file
+    imports its learners, torch among them, about 4 s for the repository's, which a run of
+    two reference methods need not pay. The names in ``only`` are still checked for clashes
+    with every file that declares one of them.
 
     Two plugins whose names share a results folder (equal after :func:`name_key`: the same
     slug, ignoring case) cannot both be kept. Among the ``methods_dir`` files the second is
@@ -242,7 +292,7 @@ def discover(extra: list[str] | None = None, methods_dir: Path | None = None) ->
         name -> PluginInfo.
     """
     folder = methods_dir or METHODS_DIR
-    infos = [(load_file(p), False) for p in sorted(folder.glob("[!_]*.py"))]
+    extras: list[PluginInfo] = []
     for item in extra or []:
         if item.endswith(".py") or "/" in item or Path(item).exists():
             path = Path(item)
@@ -252,9 +302,16 @@ def discover(extra: list[str] | None = None, methods_dir: Path | None = None) ->
             if not path.is_file():
                 raise PluginError(f"--plugin {item!r} is a folder, not a plugin file: name "
                                   "each plugin's .py file (e.g. --plugin my_methods/my_method.py)")
-            infos.append((load_file(path), True))
+            extras.append(load_file(path))
         else:
-            infos.append((load_spec(item), True))
+            extras.append(load_spec(item))
+    files = sorted(folder.glob("[!_]*.py"))
+    if only:  # the extra plugins are imported anyway: only the other names are looked for
+        given = {name_key(e.name) for e in extras}
+        rest = [n for n in only if name_key(n) not in given]
+        files = _files_for(files, rest) if rest else []
+    # methods_dir's files first, so that a clash is the explicit plugin's error.
+    infos = [(load_file(p), False) for p in files] + [(e, True) for e in extras]
     out: dict[str, PluginInfo] = {}
     keys: dict[str, str] = {}  # name_key -> name in ``out``
     for info, explicit in infos:

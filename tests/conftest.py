@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import functools
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
@@ -28,8 +29,31 @@ def libsumo_unavailable_reason() -> str | None:
     return None
 
 
+#: The tiers `nox -s quick` runs without SUMO (its QUICK_TESTS), relative to tests/.
+QUICK_TIERS = ("unit", "contract")
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--after-quick", action="store_true",
+        help="deselect what `nox -s quick` has run: the tests of tests/unit and "
+             "tests/contract without the sumo marker (CI runs quick first; their SUMO twins "
+             "and every other tier still run)")
+
+
+def _ran_in_quick(item: pytest.Item) -> bool:
+    parts = Path(str(item.path)).relative_to(Path(__file__).parent).parts
+    return parts[0] in QUICK_TIERS and item.get_closest_marker("sumo") is None
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Skip ``sumo``-marked tests, with the reason, when libsumo cannot be imported."""
+    """Deselect what quick ran (``--after-quick``); skip ``sumo``-marked tests, with the
+    reason, when libsumo cannot be imported."""
+    if config.getoption("--after-quick"):
+        done = [item for item in items if _ran_in_quick(item)]
+        if done:
+            config.hook.pytest_deselected(items=done)
+            items[:] = [item for item in items if not _ran_in_quick(item)]
     sumo_items = [item for item in items if item.get_closest_marker("sumo") is not None]
     # Only import libsumo when a selected test needs it (it is slow to load and noisy).
     reason = libsumo_unavailable_reason() if sumo_items else None
