@@ -298,8 +298,14 @@ class _Progress:
             return
         if not math.isfinite(frac):
             return
+        # The first fraction of a stage is always noted (the stage's own note, a moment
+        # ago, had none), then at most one every ``every`` s, and the end. Else a fit that
+        # reports once, soon after it starts, and then works for an hour would show no
+        # fraction all that time (it once did: the 3 s torch import used to sit between
+        # the stage's note and the first report).
+        first = self.fraction is None
         self.fraction = frac
-        if frac >= 1.0 or time.monotonic() - self._noted >= self._every:
+        if first or frac >= 1.0 or time.monotonic() - self._noted >= self._every:
             self._note()
 
     def _note(self) -> None:

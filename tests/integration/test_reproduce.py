@@ -30,7 +30,7 @@ def test_the_manifest_command_reruns_exactly_that_run(tmp_path: Path) -> None:
     assert "--force" in cmd
     assert man["sweep_command"].startswith("python -m benchmark --tasks-file ")
     env = man["environment"]
-    # Const-Vmax never imports torch, so neither does its worker (tests/unit/test_torch_seeding
+    # Const-Vmax never imports torch, so neither does its worker (tests/unit/test_worker_startup
     # checks that a run importing it is seeded and pinned to one thread).
     assert env["torch_threads"] is None
     assert "PYTHONHASHSEED" in env["variables"] and env["cpu_count"] >= 1
