@@ -86,9 +86,10 @@ def tests(session: nox.Session) -> None:
     # when xdist is on; the speed benchmarks are scripts (`nox -s perf`), not these tests.
     parallel = ([] if workers == "0"
                 else ["-n", workers, "--dist", "loadfile", "--benchmark-disable"])
+    # --durations: every CI log lists its slowest tests, so the suite's cost stays visible.
     # pytest exits 5 when it collected no test: nox treats every non-zero exit as a failure.
-    session.run(py, "-m", "pytest", "-q", "-p", "no:cacheprovider", *parallel, *session.posargs,
-                env=env, external=True)
+    session.run(py, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--durations=25",
+                *parallel, *session.posargs, env=env, external=True)
 
 
 #: The simulator's distributions (pyproject pins them): `quick` installs everything else.
