@@ -46,14 +46,32 @@ def _ran_in_quick(item: pytest.Item) -> bool:
     return parts[0] in QUICK_TIERS and item.get_closest_marker("sumo") is None
 
 
+#: The test files that take longest (measured with --durations, session 16: together about
+#: half of the integration tier's time), run first. pytest-xdist's ``--dist loadfile`` hands
+#: out whole files in collection order, so a long file collected last keeps one worker busy
+#: while the other idles; longest first is the classic fix. Only the order changes: a file
+#: renamed away from this list just runs in its alphabetical place.
+HEAVY_FIRST = ("integration/test_store_integrity.py", "integration/test_cli.py",
+               "integration/test_site.py", "integration/test_crash.py",
+               "integration/test_runner.py", "integration/test_plugin_boundary.py",
+               "integration/test_backends.py")
+
+
+def _heavy_rank(item: pytest.Item) -> int:
+    rel = Path(str(item.path)).relative_to(Path(__file__).parent).as_posix()
+    return HEAVY_FIRST.index(rel) if rel in HEAVY_FIRST else len(HEAVY_FIRST)
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Deselect what quick ran (``--after-quick``); skip ``sumo``-marked tests, with the
-    reason, when libsumo cannot be imported."""
+    """Deselect what quick ran (``--after-quick``); put the longest files first
+    (:data:`HEAVY_FIRST`); skip ``sumo``-marked tests, with the reason, when libsumo cannot
+    be imported."""
     if config.getoption("--after-quick"):
         done = [item for item in items if _ran_in_quick(item)]
         if done:
             config.hook.pytest_deselected(items=done)
             items[:] = [item for item in items if not _ran_in_quick(item)]
+    items.sort(key=_heavy_rank)  # stable: each file's own order, and the rest's, is kept
     sumo_items = [item for item in items if item.get_closest_marker("sumo") is not None]
     # Only import libsumo when a selected test needs it (it is slow to load and noisy).
     reason = libsumo_unavailable_reason() if sumo_items else None
