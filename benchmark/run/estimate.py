@@ -159,46 +159,24 @@ def history(roots: Iterable[Path], registry: Any,
             cost_files: Iterable[Path] = ()) -> list[_Past]:
     """Finished and timed-out runs stored under ``roots``, then those listed in
     ``cost_files`` (a run in both counts once), whose task is in ``registry``."""
+    rows = cost_rows(roots) + [row for path in cost_files for row in _read_cost_file(Path(path))]
     out: list[_Past] = []
     seen: set[str] = set()
-    for root in roots:
-        if not Path(root).is_dir():
+    for row in rows:
+        key = f"{row.get('run_id')}:{row.get('config_hash')}"
+        wall, cpu = _num(row.get("wall_time")), _num(row.get("cpu_time"))
+        if row.get("status") == "finished" and cpu is not None and cpu > 0:
+            wall = cpu  # the module docstring: the cost whatever the machine's load
+        if key in seen or wall is None or wall <= 0:
             continue
-        for man_path in sorted(Path(root).glob("*/*/*/rep*/manifest.json")):
-            man = read_manifest(man_path.parent)
-            if not man or man.get("status") not in ("finished", "timeout"):
-                continue
-            key = f"{man.get('run_id')}:{man.get('config_hash')}"
-            wall = man.get("wall_time")
-            cpu = man.get("cpu_time")
-            if man.get("status") == "finished" and isinstance(cpu, int | float) and cpu > 0:
-                wall = cpu  # the module docstring: the cost whatever the machine's load
-            if key in seen or not isinstance(wall, int | float) or wall <= 0:
-                continue
-            seen.add(key)
-            try:
-                task = registry.get(str(man.get("task_id")))
-                w = work(task, str(man.get("profile")))
-            except Exception:  # a task or profile not in this registry: no basis from it
-                continue
-            out.append(_Past(task.id, task.protocol, str(man.get("method")),
-                             str(man.get("profile")), float(wall), w))
-    for path in cost_files:
-        for row in _read_cost_file(Path(path)):
-            key = f"{row.get('run_id')}:{row.get('config_hash')}"
-            wall, cpu = _num(row.get("wall_time")), _num(row.get("cpu_time"))
-            if row.get("status") == "finished" and cpu is not None and cpu > 0:
-                wall = cpu
-            if key in seen or wall is None or wall <= 0:
-                continue
-            seen.add(key)
-            try:
-                task = registry.get(str(row.get("task_id")))
-                w = work(task, str(row.get("profile")))
-            except Exception:  # a task or profile not in this registry: no basis from it
-                continue
-            out.append(_Past(task.id, task.protocol, str(row.get("method")),
-                             str(row.get("profile")), wall, w))
+        seen.add(key)
+        try:
+            task = registry.get(str(row.get("task_id")))
+            w = work(task, str(row.get("profile")))
+        except Exception:  # a task or profile not in this registry: no basis from it
+            continue
+        out.append(_Past(task.id, task.protocol, str(row.get("method")),
+                         str(row.get("profile")), wall, w))
     return out
 
 
