@@ -609,6 +609,30 @@ def realism_ecdf_figure(expert: Mapping[str, np.ndarray],
     runaway value does not squash the rest; a feature without an expert sample (no signal on
     the network) gets an empty panel that says so.
     """
+    def draw(ax: Any, ex: np.ndarray, samples: dict[str, np.ndarray], lo: float,
+             hi: float) -> None:
+        grid = np.linspace(lo, hi, ECDF_POINTS)
+        ax.step(grid, _ecdf(ex, grid), where="post", color=EXPERT_COLOR, linewidth=2.2,
+                alpha=0.8, label="Expert (demonstrations)")
+        for m, s in samples.items():
+            if len(s):
+                ax.step(grid, _ecdf(s, grid), where="post", color=method_color(m), label=m,
+                        linestyle=":" if m == "Expert" else "-")
+        ax.set_ylim(0.0, 1.02)
+
+    return _realism_panels(expert, runs, features, title, "ECDF", draw)
+
+
+def _realism_panels(expert: Mapping[str, np.ndarray],
+                    runs: Mapping[str, Mapping[str, np.ndarray]],
+                    features: Sequence[tuple[str, str]], title: str, ylabel: str,
+                    draw: Callable[[Any, np.ndarray, dict[str, np.ndarray], Any, Any], None],
+                    ) -> Figure:
+    """The grid of realism panels the ECDF and histogram figures share: per feature, the
+    expert's and each method's sample and the x range (the 0.5 to 99.5 percentiles of all
+    samples pooled, so one runaway value does not squash the rest), handed to ``draw(ax,
+    expert, samples, lo, hi)``; a feature without an expert sample gets an empty panel that
+    says so. One legend below, ``ylabel`` on the left column."""
     cols = 3
     rows = max(math.ceil(len(features) / cols), 1)
     with style():
@@ -626,18 +650,11 @@ def realism_ecdf_figure(expert: Mapping[str, np.ndarray],
             lo, hi = np.percentile(pooled, [0.5, 99.5])
             if hi <= lo:
                 lo, hi = lo - 0.5, hi + 0.5
-            grid = np.linspace(lo, hi, ECDF_POINTS)
-            ax.step(grid, _ecdf(ex, grid), where="post", color=EXPERT_COLOR, linewidth=2.2,
-                    alpha=0.8, label="Expert (demonstrations)")
-            for m, s in samples.items():
-                if len(s):
-                    ax.step(grid, _ecdf(s, grid), where="post", color=method_color(m), label=m,
-                            linestyle=":" if m == "Expert" else "-")
-            ax.set_ylim(0.0, 1.02)
+            draw(ax, ex, samples, lo, hi)
         for ax in axes[len(features):]:
             ax.set_visible(False)
         for ax in axes[::cols]:
-            ax.set_ylabel("ECDF")
+            ax.set_ylabel(ylabel)
         handles, labels = axes[0].get_legend_handles_labels()
         if handles:
             fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 5),
@@ -662,45 +679,22 @@ def realism_hist_figure(expert: Mapping[str, np.ndarray],
     :func:`realism_ecdf_figure`; values outside the 0.5-99.5 percentile range of all samples
     pooled are left out of the bins (each panel's title says how many of the expert's).
     """
-    cols = 3
-    rows = max(math.ceil(len(features) / cols), 1)
-    with style():
-        fig = new_figure(10.0, 2.6 * rows + 0.6)
-        axes = fig.subplots(rows, cols, squeeze=False).reshape(-1)
-        for ax, (name, label) in zip(axes, features, strict=False):
-            ex = np.asarray(expert.get(name, np.zeros(0)), dtype=float)
-            samples = {m: np.asarray(f.get(name, np.zeros(0)), dtype=float) for m, f in runs.items()}
-            pooled = np.concatenate([ex, *[s for s in samples.values() if len(s)]])
-            ax.set_xlabel(label)
-            if len(ex) == 0 or len(pooled) == 0:
-                ax.text(0.5, 0.5, "no expert sample", ha="center", va="center",
-                        transform=ax.transAxes)
-                continue
-            lo, hi = np.percentile(pooled, [0.5, 99.5])
-            if hi <= lo:
-                lo, hi = lo - 0.5, hi + 0.5
-            bins = np.linspace(lo, hi, HIST_BINS + 1)
-            outside = int(np.sum((ex < lo) | (ex > hi)))
-            ax.hist(ex, bins=bins, density=True, color=EXPERT_COLOR, alpha=0.3,
-                    label="Expert (demonstrations)")
-            for m, s in samples.items():
-                inside = s[(s >= lo) & (s <= hi)]
-                if len(inside):
-                    ax.hist(inside, bins=bins, density=True, histtype="step",
-                            color=method_color(m), label=m,
-                            linestyle=":" if m == "Expert" else "-")
-            if outside:
-                ax.set_title(f"{outside} expert values off range", fontsize="small")
-        for ax in axes[len(features):]:
-            ax.set_visible(False)
-        for ax in axes[::cols]:
-            ax.set_ylabel("density")
-        handles, labels = axes[0].get_legend_handles_labels()
-        if handles:
-            fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 5),
-                       frameon=False)
-        fig.suptitle(title)
-    return fig
+    def draw(ax: Any, ex: np.ndarray, samples: dict[str, np.ndarray], lo: float,
+             hi: float) -> None:
+        bins = np.linspace(lo, hi, HIST_BINS + 1)
+        outside = int(np.sum((ex < lo) | (ex > hi)))
+        ax.hist(ex, bins=bins, density=True, color=EXPERT_COLOR, alpha=0.3,
+                label="Expert (demonstrations)")
+        for m, s in samples.items():
+            inside = s[(s >= lo) & (s <= hi)]
+            if len(inside):
+                ax.hist(inside, bins=bins, density=True, histtype="step",
+                        color=method_color(m), label=m,
+                        linestyle=":" if m == "Expert" else "-")
+        if outside:
+            ax.set_title(f"{outside} expert values off range", fontsize="small")
+
+    return _realism_panels(expert, runs, features, title, "density", draw)
 
 
 def fundamental_diagram_figure(expert: tuple[np.ndarray, np.ndarray],
