@@ -41,9 +41,13 @@ def pytest_addoption(parser: pytest.Parser) -> None:
              "and every other tier still run)")
 
 
+def _rel(item: pytest.Item) -> Path:
+    """A test's file, relative to tests/."""
+    return Path(str(item.path)).relative_to(Path(__file__).parent)
+
+
 def _ran_in_quick(item: pytest.Item) -> bool:
-    parts = Path(str(item.path)).relative_to(Path(__file__).parent).parts
-    return parts[0] in QUICK_TIERS and item.get_closest_marker("sumo") is None
+    return _rel(item).parts[0] in QUICK_TIERS and item.get_closest_marker("sumo") is None
 
 
 #: The test files that take longest (measured with --durations, session 16: together about
@@ -58,7 +62,7 @@ HEAVY_FIRST = ("integration/test_store_integrity.py", "integration/test_cli.py",
 
 
 def _heavy_rank(item: pytest.Item) -> int:
-    rel = Path(str(item.path)).relative_to(Path(__file__).parent).as_posix()
+    rel = _rel(item).as_posix()
     return HEAVY_FIRST.index(rel) if rel in HEAVY_FIRST else len(HEAVY_FIRST)
 
 
